@@ -23,7 +23,7 @@ import trimesh
 DEFAULT_MASS_KG = 0.1
 DEFAULT_FRICTION = 0.8
 #: voxel pitch of the union of convex pieces (metres)
-_UNION_PITCH = 0.0015
+_UNION_PITCH = 0.002
 #: sizes the parser accepts at all (metres): below, not an object; above, not a hand-held one
 _MIN_SIZE, _MAX_SIZE = 0.002, 2.0
 

@@ -1,0 +1,122 @@
+"""The population-mean 33-DoF hand packed for numba kernels: pose -> skinned points.
+
+Grasp synthesis evaluates thousands of hand poses per grasp, so the kinematic chain's arrays and
+the skinning data of the whole mesh are kept as contiguous arrays that the kernels in
+:mod:`grasp_synthesis.energy` read directly (they call the hand model's own FK and skinning
+routines, so every point is exactly the model's ``vertices(None, None, q)``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numba import njit
+from scipy.spatial.transform import Rotation
+
+from hand_tracking.model import BONE_NAMES, POSE_33, HandModel
+from hand_tracking.model.kinematics import _fk_kernel
+from hand_tracking.model.skinning import _skin_vertex
+
+#: pose indices of the palm's position and rotation vector
+PALM_T, PALM_R = slice(0, 3), slice(3, 6)
+
+
+@dataclass(frozen=True)
+class HandGeometry:
+    """The arrays of one hand shape posed in the 33-DoF space (BONE_NAMES, JOINT_NAMES_33).
+
+    chain   : (parents, rest_rot, rest_off, kinds, axes, bone_dofs), the FK kernel's inputs
+    local   : (n, 4, 3) float, each vertex in the frames of its <= 4 skinning bones
+    bones, weights : (n, 4) skinning bones and weights;  dominant : (n,) int, largest-weight bone
+    faces   : (m, 3) int;  lower, upper : (33,) joint limits
+    """
+
+    chain: tuple[np.ndarray, ...]
+    local: np.ndarray
+    bones: np.ndarray
+    weights: np.ndarray
+    dominant: np.ndarray
+    faces: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    model: HandModel
+
+    def bone_vertices(self, bone: str, min_weight: float = 0.5) -> np.ndarray:
+        """Ids of the vertices that ``bone`` carries with at least ``min_weight``."""
+        b = BONE_NAMES.index(bone)
+        w = np.where(self.bones == b, self.weights, 0.0).sum(axis=1)
+        return np.flatnonzero(w >= min_weight)
+
+    def vertices(self, q: np.ndarray) -> np.ndarray:
+        """All posed vertices (n, 3) of the 33-DoF pose q."""
+        return self.model.vertices(None, None, q)
+
+    def points(self, q: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        """Posed positions (k, 3) of the vertices ``ids`` (the kernels' routine, for tests)."""
+        out = np.empty((len(ids), 3))
+        _posed_points(np.asarray(q, dtype=float), *self.chain, self.local, self.bones,
+                      self.weights, np.asarray(ids, dtype=np.int64), out)
+        return out
+
+
+@lru_cache(maxsize=1)
+def hand_geometry() -> HandGeometry:
+    """The population-mean hand (alpha = beta = None) of the shipped hand model."""
+    model = HandModel.load()
+    subject = model.subject(None, None)
+    chain = subject.chain(POSE_33.size)
+    arrays = (chain._parents, chain._rest_rot, chain._rest_off, chain._kinds, chain._axes,
+              chain._bone_dofs)
+    local = np.ascontiguousarray(subject._local)
+    dominant = model.skin_bones[np.arange(model.n_vertices), np.argmax(model.skin_weights, axis=1)]
+    return HandGeometry(arrays, local, model.skin_bones, model.skin_weights, dominant,
+                        model.faces, POSE_33.lower.copy(), POSE_33.upper.copy(), model)
+
+
+@njit(cache=True, nogil=True)
+def _posed_points(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones, weights,
+                  ids, out):
+    """out[k] = skinned vertex ids[k] at pose q (FK, then LBS of the selected vertices only)."""
+    n, d = parents.shape[0], q.shape[0]
+    rot, trans = np.empty((n, 3, 3)), np.empty((n, 3))
+    w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
+    _fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
+    tmp = np.empty((1, 3))
+    for k in range(ids.shape[0]):
+        i = ids[k]
+        _skin_vertex(local[i:i + 1], bones[i:i + 1], weights[i:i + 1], rot, trans, 0, tmp)
+        out[k, 0], out[k, 1], out[k, 2] = tmp[0, 0], tmp[0, 1], tmp[0, 2]
+
+
+def palm_transform(q: np.ndarray) -> np.ndarray:
+    """4x4 transform of the palm frame for pose q (its position and rotation vector)."""
+    out = np.eye(4)
+    out[:3, :3] = Rotation.from_rotvec(q[PALM_R]).as_matrix()
+    out[:3, 3] = q[PALM_T]
+    return out
+
+
+def with_palm(q: np.ndarray, transform: np.ndarray) -> np.ndarray:
+    """Copy of q whose palm frame is ``transform`` (4x4), the rotation vector kept continuous
+    with q's own (the equivalent rotation vector nearest to it)."""
+    out = np.array(q, dtype=float)
+    rotvec = Rotation.from_matrix(transform[:3, :3]).as_rotvec()
+    angle = np.linalg.norm(rotvec)
+    if angle > 1e-9:
+        axis = rotvec / angle
+        candidates = [axis * (angle + 2 * np.pi * k) for k in (-1, 0, 1)]
+        rotvec = min(candidates, key=lambda r: np.linalg.norm(r - q[PALM_R]))
+    out[PALM_R] = rotvec
+    out[PALM_T] = transform[:3, 3]
+    return out
+
+
+def transform_poses(q: np.ndarray, transform: np.ndarray) -> np.ndarray:
+    """Poses (T, 33) with their palm frames premultiplied by ``transform`` (change of frame)."""
+    out = np.array(q, dtype=float)
+    for t in range(len(out)):
+        reference = out[t - 1] if t else q[t]
+        out[t, :6] = with_palm(reference, transform @ palm_transform(q[t]))[:6]
+    return out

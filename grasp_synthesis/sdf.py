@@ -1,0 +1,211 @@
+"""Signed distance of a watertight mesh: a precomputed grid for the optimiser, exact for checks.
+
+Sec. III.4.1.4 speeds up collision detection by precomputing the object's signed distance
+transform once (the object is static while the hand closes) and reading it by table lookups.
+Here the grid's inside/outside is exact at every node (ray parity along z, one column at a
+time), the distance of nodes near the surface (within :data:`BAND` cells) is the exact
+point-to-triangle distance and farther nodes take scipy's Euclidean distance transform; lookups
+interpolate trilinearly and also give the gradient (the outward normal near the surface).
+Distances are positive outside, negative inside, in metres.
+
+:func:`exact_signed_distance` is the slow, exact reference used for the reported figures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+from numba import njit
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+#: grid cells along the longest side, the margin around the object (m), exact band (cells)
+RESOLUTION, MARGIN, BAND = 64, 0.04, 2.5
+#: tiny offset of the parity rays, so that no ray runs exactly through a mesh edge or vertex
+_RAY_JITTER = np.array([1.234567e-7, 2.345678e-7])
+
+
+@njit(cache=True)
+def _column_parity(triangles, x0, y0, h, nx, ny, nz, z0, inside):
+    """inside[i, j, k] = node (i, j, k) is inside, by counting z-crossings of each column."""
+    counts = np.zeros((nx, ny), dtype=np.int64)
+    hits = np.empty((nx, ny, 64))
+    for t in range(triangles.shape[0]):
+        ax, ay, az = triangles[t, 0, 0], triangles[t, 0, 1], triangles[t, 0, 2]
+        bx, by, bz = triangles[t, 1, 0], triangles[t, 1, 1], triangles[t, 1, 2]
+        cx, cy, cz = triangles[t, 2, 0], triangles[t, 2, 1], triangles[t, 2, 2]
+        det = (by - cy) * (ax - cx) + (cx - bx) * (ay - cy)
+        if abs(det) < 1e-18:
+            continue
+        i0 = max(0, int(np.ceil((min(ax, bx, cx) - x0) / h)))
+        i1 = min(nx - 1, int(np.floor((max(ax, bx, cx) - x0) / h)))
+        j0 = max(0, int(np.ceil((min(ay, by, cy) - y0) / h)))
+        j1 = min(ny - 1, int(np.floor((max(ay, by, cy) - y0) / h)))
+        for i in range(i0, i1 + 1):
+            px = x0 + i * h
+            for j in range(j0, j1 + 1):
+                py = y0 + j * h
+                l1 = ((by - cy) * (px - cx) + (cx - bx) * (py - cy)) / det
+                l2 = ((cy - ay) * (px - cx) + (ax - cx) * (py - cy)) / det
+                l3 = 1.0 - l1 - l2
+                if l1 < 0.0 or l2 < 0.0 or l3 < 0.0:
+                    continue
+                if counts[i, j] < 64:
+                    hits[i, j, counts[i, j]] = l1 * az + l2 * bz + l3 * cz
+                counts[i, j] += 1
+    for i in range(nx):
+        for j in range(ny):
+            n = min(counts[i, j], 64)
+            zs = np.sort(hits[i, j, :n])
+            for k in range(nz):
+                z = z0 + k * h
+                crossings = 0
+                for m in range(n):
+                    if zs[m] > z:
+                        crossings += 1
+                inside[i, j, k] = crossings % 2 == 1
+
+
+@njit(cache=True)
+def _ray_parity(points, triangles, out):
+    """out[k] = points[k] is inside (number of triangles above it along +z is odd)."""
+    for k in range(points.shape[0]):
+        px, py, pz = points[k, 0], points[k, 1], points[k, 2]
+        crossings = 0
+        for t in range(triangles.shape[0]):
+            ax, ay, az = triangles[t, 0, 0], triangles[t, 0, 1], triangles[t, 0, 2]
+            bx, by, bz = triangles[t, 1, 0], triangles[t, 1, 1], triangles[t, 1, 2]
+            cx, cy, cz = triangles[t, 2, 0], triangles[t, 2, 1], triangles[t, 2, 2]
+            if max(az, bz, cz) < pz or px < min(ax, bx, cx) or px > max(ax, bx, cx) \
+                    or py < min(ay, by, cy) or py > max(ay, by, cy):
+                continue
+            det = (by - cy) * (ax - cx) + (cx - bx) * (ay - cy)
+            if abs(det) < 1e-18:
+                continue
+            l1 = ((by - cy) * (px - cx) + (cx - bx) * (py - cy)) / det
+            l2 = ((cy - ay) * (px - cx) + (ax - cx) * (py - cy)) / det
+            l3 = 1.0 - l1 - l2
+            if l1 >= 0.0 and l2 >= 0.0 and l3 >= 0.0 and l1 * az + l2 * bz + l3 * cz > pz:
+                crossings += 1
+        out[k] = crossings % 2 == 1
+
+
+@njit(cache=True, inline="always")
+def trilinear(values, origin, inv_h, x, y, z):
+    """(distance, d/dx, d/dy, d/dz) at (x, y, z); outside the grid: clamped plus the distance
+    to the grid box, so far points still read as far."""
+    nx, ny, nz = values.shape
+    fx, fy, fz = (x - origin[0]) * inv_h, (y - origin[1]) * inv_h, (z - origin[2]) * inv_h
+    cx, cy, cz = min(max(fx, 0.0), nx - 1.0), min(max(fy, 0.0), ny - 1.0), min(max(fz, 0.0), nz - 1.0)
+    extra = np.sqrt((fx - cx) ** 2 + (fy - cy) ** 2 + (fz - cz) ** 2) / inv_h
+    i, j, k = min(int(cx), nx - 2), min(int(cy), ny - 2), min(int(cz), nz - 2)
+    u, v, w = cx - i, cy - j, cz - k
+    c000, c100 = values[i, j, k], values[i + 1, j, k]
+    c010, c110 = values[i, j + 1, k], values[i + 1, j + 1, k]
+    c001, c101 = values[i, j, k + 1], values[i + 1, j, k + 1]
+    c011, c111 = values[i, j + 1, k + 1], values[i + 1, j + 1, k + 1]
+    c00, c10 = c000 + u * (c100 - c000), c010 + u * (c110 - c010)
+    c01, c11 = c001 + u * (c101 - c001), c011 + u * (c111 - c011)
+    c0, c1 = c00 + v * (c10 - c00), c01 + v * (c11 - c01)
+    d = c0 + w * (c1 - c0) + extra
+    gx = ((1 - w) * ((1 - v) * (c100 - c000) + v * (c110 - c010))
+          + w * ((1 - v) * (c101 - c001) + v * (c111 - c011))) * inv_h
+    gy = ((1 - w) * (c10 - c00) + w * (c11 - c01)) * inv_h
+    gz = (c1 - c0) * inv_h
+    return d, gx, gy, gz
+
+
+@njit(cache=True)
+def _lookup(values, origin, inv_h, points, out):
+    for k in range(points.shape[0]):
+        d, gx, gy, gz = trilinear(values, origin, inv_h, points[k, 0], points[k, 1], points[k, 2])
+        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = d, gx, gy, gz
+
+
+def unsigned_distance(mesh: trimesh.Trimesh, points: np.ndarray, k: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    """Exact distance of points (n, 3) to the mesh surface and the closest points (n, 3).
+
+    Candidates are the triangles with the k nearest centroids. A point whose answer could still
+    be beaten by a triangle outside them (its distance exceeds the k-th centroid distance minus
+    the largest centroid-to-corner radius) is redone with four times as many candidates.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    triangles = mesh.triangles
+    centroids = triangles.mean(axis=1)
+    reach = float(np.linalg.norm(triangles - centroids[:, None], axis=2).max())
+    tree = cKDTree(centroids)
+    distance, closest = np.empty(len(points)), np.empty((len(points), 3))
+    todo = np.arange(len(points))
+    while len(todo):
+        k = min(k, len(triangles))
+        near, idx = tree.query(points[todo], k=k)
+        near, idx = near.reshape(len(todo), k), idx.reshape(len(todo), k)
+        repeated = np.repeat(points[todo], k, axis=0)
+        candidates = trimesh.triangles.closest_point(triangles[idx.ravel()], repeated)
+        dist = np.linalg.norm(candidates - repeated, axis=1).reshape(len(todo), k)
+        best = np.argmin(dist, axis=1)
+        distance[todo] = dist[np.arange(len(todo)), best]
+        closest[todo] = candidates.reshape(len(todo), k, 3)[np.arange(len(todo)), best]
+        todo = todo[distance[todo] > near[:, -1] - reach] if k < len(triangles) else todo[:0]
+        k *= 4
+    return distance, closest
+
+
+def inside(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
+    """Exact inside test (ray parity) of points (n, 3) against a watertight mesh: (n,) bool."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    out = np.zeros(len(points), dtype=np.bool_)
+    jittered = points.copy()
+    jittered[:, :2] += _RAY_JITTER
+    _ray_parity(jittered, np.ascontiguousarray(mesh.triangles), out)
+    return out
+
+
+def exact_signed_distance(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
+    """Exact signed distance (n,) of points to a watertight mesh: negative inside."""
+    distance, _ = unsigned_distance(mesh, points)
+    return np.where(inside(mesh, points), -distance, distance)
+
+
+@dataclass(frozen=True)
+class SignedDistanceField:
+    """A signed distance grid: ``values[i, j, k]`` at ``origin + spacing * (i, j, k)``."""
+
+    origin: np.ndarray
+    spacing: float
+    values: np.ndarray
+
+    @classmethod
+    def from_mesh(cls, mesh: trimesh.Trimesh, resolution: int = RESOLUTION,
+                  margin: float = MARGIN) -> "SignedDistanceField":
+        """The field of a watertight mesh over its bounding box grown by ``margin``."""
+        lo, hi = mesh.bounds[0] - margin, mesh.bounds[1] + margin
+        h = float((hi - lo).max() / (resolution - 1))
+        shape = tuple(int(np.ceil((b - a) / h)) + 1 for a, b in zip(lo, hi))
+        inside_nodes = np.zeros(shape, dtype=np.bool_)
+        triangles = np.ascontiguousarray(mesh.triangles)
+        triangles_jittered = triangles.copy()
+        triangles_jittered[:, :, :2] -= _RAY_JITTER
+        _column_parity(triangles_jittered, lo[0], lo[1], h, *shape, lo[2], inside_nodes)
+        approx = (ndimage.distance_transform_edt(~inside_nodes)
+                  - ndimage.distance_transform_edt(inside_nodes)) * h
+        approx = approx - np.sign(approx) * h / 2
+        band = np.flatnonzero(np.abs(approx.ravel()) < BAND * h)
+        grid = np.stack(np.unravel_index(band, shape), axis=1) * h + lo
+        distance, _ = unsigned_distance(mesh, grid)
+        values = approx.ravel()
+        values[band] = np.where(inside_nodes.ravel()[band], -distance, distance)
+        return cls(np.asarray(lo, dtype=float), h, np.ascontiguousarray(values.reshape(shape)))
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """Interpolated signed distance (n,) of points (n, 3)."""
+        return self.with_gradient(points)[:, 0]
+
+    def with_gradient(self, points: np.ndarray) -> np.ndarray:
+        """(n, 4): distance and its gradient (x, y, z) at points (n, 3)."""
+        points = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 3))
+        out = np.empty((len(points), 4))
+        _lookup(self.values, self.origin, 1.0 / self.spacing, points, out)
+        return out
