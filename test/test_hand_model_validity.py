@@ -52,6 +52,15 @@ def test_template_is_a_valid_closed_surface(model):
     assert mesh.euler_number == 2 and len(mesh.split(only_watertight=False)) == 1
 
 
+def test_template_is_stored_in_locality_order(model):
+    """Faces follow their lowest vertex and a face's vertices sit close together in memory
+    (the renderer's speed relies on it); a random order spreads them over the whole mesh."""
+    lowest = model.faces.min(axis=1)
+    assert np.all(np.diff(lowest) >= 0)
+    spread = np.median(model.faces.max(axis=1) - lowest)
+    assert spread < 0.01 * model.n_vertices, spread
+
+
 @pytest.mark.parametrize("basis", ["alpha", "beta"])
 def test_hands_at_plus_minus_3_sigma_of_each_component(model, basis):
     size = model.n_alpha if basis == "alpha" else model.n_beta

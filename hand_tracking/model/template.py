@@ -5,7 +5,9 @@ along the finger bones (rounded, nail-free fingertips), a rounded slab for the p
 capsule along the thumb metacarpal for the thenar eminence and an elliptic capsule for the
 forearm stub, joined by polynomial smooth-min. It is sampled on a regular grid, polygonised by
 marching cubes, Taubin-smoothed (no shrinkage), decimated by quadric edge collapse to the target
-size and smoothed again. Everything is deterministic. Frame and units: the skeleton's model frame
+size and smoothed again, and its vertices are put in Morton (Z-curve) order with the faces
+sorted after them, so that neighbours on the surface are neighbours in memory (the renderer and
+the tracker's kernels read them faster). Everything is deterministic. Frame and units: the skeleton's model frame
 (see skeleton.py), metres; the palm faces -z.
 """
 
@@ -161,4 +163,26 @@ def build_template(field: HandField, voxel: float = 0.0012, target_faces: int = 
     mesh.fix_normals()
     if not (mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0):
         raise ValueError("the template mesh came out open or inside-out; change voxel/target_faces")
-    return TemplateMesh(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces, dtype=np.int64))
+    return _in_locality_order(np.asarray(mesh.vertices, dtype=float),
+                              np.asarray(mesh.faces, dtype=np.int64))
+
+
+def _spread_bits(x: np.ndarray) -> np.ndarray:
+    """Put bit k of each 10-bit integer at bit 3k (for interleaving three coordinates)."""
+    x = x & 0x3FF
+    for shift, mask in ((16, 0x30000FF), (8, 0x300F00F), (4, 0x30C30C3), (2, 0x9249249)):
+        x = (x | (x << shift)) & mask
+    return x
+
+
+def _in_locality_order(vertices: np.ndarray, faces: np.ndarray) -> TemplateMesh:
+    """The same mesh with vertices in Morton order of their position and faces sorted by
+    their lowest vertex index (winding kept)."""
+    cells = ((vertices - vertices.min(0)) / np.ptp(vertices, axis=0).max() * 1023).astype(np.int64)
+    code = _spread_bits(cells[:, 0]) | _spread_bits(cells[:, 1]) << 1 | _spread_bits(cells[:, 2]) << 2
+    order = np.argsort(code, kind="stable")
+    new_index = np.empty_like(order)
+    new_index[order] = np.arange(len(order))
+    faces = new_index[faces]
+    faces = faces[np.argsort(faces.min(axis=1), kind="stable")]
+    return TemplateMesh(vertices[order], np.ascontiguousarray(faces))

@@ -136,65 +136,90 @@ def _intrinsics(camera: PinholeCamera) -> tuple[float, float, float, float, int,
     return (camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
 
 
-@numba.njit(cache=True, fastmath=False)
-def _edge_coefficients(i0, i1, us, vs):
+@numba.njit(cache=True, inline="always")
+def _edge_coefficients(i0, u0, v0, i1, u1, v1):
     """(A, B, C) with ``A u + B v + C`` = twice the signed area of (p_i0, p_i1, (u, v)).
 
     Computed from the lower vertex index first, so the two faces sharing an edge get exactly
     opposite values at every pixel and no pixel centre on the edge is left uncovered.
     """
-    sign = 1.0
     if i0 > i1:
-        i0, i1, sign = i1, i0, -1.0
-    a = vs[i0] - vs[i1]
-    b = us[i1] - us[i0]
-    c = -(a * us[i0] + b * vs[i0])
-    return sign * a, sign * b, sign * c
+        a = v1 - v0
+        b = u0 - u1
+        return -a, -b, a * u1 + b * v1
+    a = v0 - v1
+    b = u1 - u0
+    return a, b, -(a * u0 + b * v0)
+
+
+@numba.njit(cache=True, inline="always")
+def _project(vertices, fx, fy, cx, cy, near):
+    """(n, 4) rows (u, v, 1/z, usable): pixel coordinates and inverse depth of each vertex;
+    usable is 0.0 for a vertex nearer than ``near``."""
+    n = vertices.shape[0]
+    projected = np.zeros((n, 4))
+    for k in range(n):
+        z = vertices[k, 2]
+        if z >= near:
+            inv_z = 1.0 / z
+            projected[k, 0] = fx * vertices[k, 0] * inv_z + cx
+            projected[k, 1] = fy * vertices[k, 1] * inv_z + cy
+            projected[k, 2] = inv_z
+            projected[k, 3] = 1.0
+    return projected
+
+
+@numba.njit(cache=True, inline="always")
+def _nearest_corner(vertices, face, ray_x, ray_y, inv_z):
+    """Which vertex of ``face`` (3,) is nearest to the pixel's surface point ``ray / inv_z``,
+    ray = (ray_x, ray_y, 1): compares ``|ray - inv_z * vertex|^2`` = ``inv_z^2 |point -
+    vertex|^2``, a distance without a division."""
+    best, best_distance = face[0], np.inf
+    for corner in range(3):
+        q = face[corner]
+        dx = ray_x - inv_z * vertices[q, 0]
+        dy = ray_y - inv_z * vertices[q, 1]
+        dz = 1.0 - inv_z * vertices[q, 2]
+        distance = dx * dx + dy * dy + dz * dz
+        if distance < best_distance:
+            best, best_distance = q, distance
+    return best
 
 
 @numba.njit(cache=True, fastmath=False, nogil=True)
 def _render(vertices, faces, fx, fy, cx, cy, width, height, near, with_vertex_ids):
     """Depth (h, w) float32 mm (0 = empty), triangle ids and, if asked, nearest-vertex ids
     (h, w) int32 (-1 = empty; all -1 when not asked)."""
-    n = vertices.shape[0]
-    us = np.zeros(n)
-    vs = np.zeros(n)
-    inv_zs = np.zeros(n)
-    for k in range(n):
-        z = vertices[k, 2]
-        if z > 0.0:
-            inv_zs[k] = 1.0 / z
-            us[k] = fx * vertices[k, 0] * inv_zs[k] + cx
-            vs[k] = fy * vertices[k, 1] * inv_zs[k] + cy
-    inv_depth = np.zeros((height, width))
+    projected = _project(vertices, fx, fy, cx, cy, near)
+    inv_depth = np.zeros((height, width), dtype=np.float32)  # 1/z, m^-1: ample precision
     tri = np.full((height, width), -1, dtype=np.int32)
     vid = np.full((height, width), -1, dtype=np.int32)
-    ray_x = (np.arange(width) - cx) / fx
     # Bounding box of the pixels written, so the depth pass below skips the empty image.
     i_min, i_max, j_min, j_max = width, -1, height, -1
     for t in range(faces.shape[0]):
-        a = faces[t, 0]
-        b = faces[t, 1]
-        c = faces[t, 2]
-        if vertices[a, 2] < near or vertices[b, 2] < near or vertices[c, 2] < near:
-            continue
+        a, b, c = faces[t, 0], faces[t, 1], faces[t, 2]
+        ua, va = projected[a, 0], projected[a, 1]
+        ub, vb = projected[b, 0], projected[b, 1]
+        uc, vc = projected[c, 0], projected[c, 1]
         # Front faces run counter-clockwise as seen from the camera: negative signed area in
         # pixel coordinates (v down). Their edge functions are negated to be >= 0 inside.
-        area = (us[b] - us[a]) * (vs[c] - vs[a]) - (us[c] - us[a]) * (vs[b] - vs[a])
+        area = (ub - ua) * (vc - va) - (uc - ua) * (vb - va)
         if not area < 0.0:  # back face or degenerate
             continue
-        u_lo = max(int(np.ceil(min(us[a], min(us[b], us[c])))), 0)
-        u_hi = min(int(np.floor(max(us[a], max(us[b], us[c])))), width - 1)
-        v_lo = max(int(np.ceil(min(vs[a], min(vs[b], vs[c])))), 0)
-        v_hi = min(int(np.floor(max(vs[a], max(vs[b], vs[c])))), height - 1)
+        if projected[a, 3] == 0.0 or projected[b, 3] == 0.0 or projected[c, 3] == 0.0:
+            continue  # a corner nearer than the near plane: dropped whole
+        u_lo = max(int(np.ceil(min(ua, min(ub, uc)))), 0)
+        u_hi = min(int(np.floor(max(ua, max(ub, uc)))), width - 1)
+        v_lo = max(int(np.ceil(min(va, min(vb, vc)))), 0)
+        v_hi = min(int(np.floor(max(va, max(vb, vc)))), height - 1)
         if u_lo > u_hi or v_lo > v_hi:  # no pixel centre in the bounding box
             continue
-        a_bc, b_bc, c_bc = _edge_coefficients(c, b, us, vs)
-        a_ca, b_ca, c_ca = _edge_coefficients(a, c, us, vs)
-        a_ab, b_ab, c_ab = _edge_coefficients(b, a, us, vs)
+        a_bc, b_bc, c_bc = _edge_coefficients(c, uc, vc, b, ub, vb)
+        a_ca, b_ca, c_ca = _edge_coefficients(a, ua, va, c, uc, vc)
+        a_ab, b_ab, c_ab = _edge_coefficients(b, ub, vb, a, ua, va)
         # 1/z is affine in pixel coordinates: the barycentric blend of the corners' 1/z.
         s = 1.0 / (-area)
-        iza, izb, izc = inv_zs[a] * s, inv_zs[b] * s, inv_zs[c] * s
+        iza, izb, izc = projected[a, 2] * s, projected[b, 2] * s, projected[c, 2] * s
         p_u = a_bc * iza + a_ca * izb + a_ab * izc
         p_v = b_bc * iza + b_ca * izb + b_ab * izc
         p_1 = c_bc * iza + c_ca * izb + c_ab * izc
@@ -209,7 +234,7 @@ def _render(vertices, faces, fx, fy, cx, cy, width, height, near, with_vertex_id
             for i in range(u_lo, u_hi + 1):
                 if a_bc * i + e_bc < 0.0 or a_ca * i + e_ca < 0.0 or a_ab * i + e_ab < 0.0:
                     continue
-                inv_z = p_u * i + row_inv_z
+                inv_z = np.float32(p_u * i + row_inv_z)
                 if inv_z > inv_depth[j, i]:
                     inv_depth[j, i] = inv_z
                     tri[j, i] = t
@@ -223,29 +248,8 @@ def _render(vertices, faces, fx, fy, cx, cy, width, height, near, with_vertex_id
         for i in range(i_min, i_max + 1):
             t = tri[j, i]
             if t >= 0:
-                depth[j, i] = 1000.0 / inv_depth[j, i]
+                depth[j, i] = np.float32(1000.0) / inv_depth[j, i]
                 if with_vertex_ids:  # once per pixel, for the face that won it
-                    vid[j, i] = _nearest_corner(vertices, faces[t, 0], faces[t, 1], faces[t, 2],
-                                                ray_x[i], ray_y, inv_depth[j, i])
+                    vid[j, i] = _nearest_corner(vertices, faces[t], (i - cx) / fx, ray_y,
+                                                inv_depth[j, i])
     return depth, tri, vid
-
-
-@numba.njit(cache=True, fastmath=False)
-def _scaled_squared_distance(vertices, q, ray_x, ray_y, inv_z):
-    """``|ray - inv_z * vertex q|^2`` = ``inv_z^2 |point - vertex q|^2`` for the point
-    ``ray / inv_z`` on the pixel's ray ``(ray_x, ray_y, 1)``: distance without a division."""
-    dx = ray_x - inv_z * vertices[q, 0]
-    dy = ray_y - inv_z * vertices[q, 1]
-    dz = 1.0 - inv_z * vertices[q, 2]
-    return dx * dx + dy * dy + dz * dz
-
-
-@numba.njit(cache=True, fastmath=False)
-def _nearest_corner(vertices, a, b, c, ray_x, ray_y, inv_z):
-    """Which of the vertices a, b, c is nearest to the pixel's surface point ``ray / inv_z``."""
-    da = _scaled_squared_distance(vertices, a, ray_x, ray_y, inv_z)
-    db = _scaled_squared_distance(vertices, b, ray_x, ray_y, inv_z)
-    dc = _scaled_squared_distance(vertices, c, ray_x, ray_y, inv_z)
-    if da <= db and da <= dc:
-        return a
-    return b if db <= dc else c
