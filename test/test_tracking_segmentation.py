@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from hand_tracking.render.camera import DEFAULT_CAMERA
 from hand_tracking.synth.depth_camera import SyntheticDepthCamera
-from hand_tracking.tracking.segmentation import (SegmentationConfig, WristHint, depth_normals,
+from hand_tracking.tracking.segmentation import (SegmentationConfig, WristHint,
+                                                 _nearest_feature_kernel, depth_normals,
                                                  segment_hand)
 
 
@@ -88,3 +90,20 @@ def test_nan_pixels_are_invalid(take):
 def test_wrong_shape_raises():
     with pytest.raises(ValueError, match="shape"):
         segment_hand(np.zeros((10, 10), np.uint16), DEFAULT_CAMERA)
+
+
+@pytest.mark.parametrize("density", [0.002, 0.05, 0.4, 0.95])
+def test_nearest_feature_transform_matches_scipy(density):
+    """The silhouette's nearest-pixel map is exact: each pixel's returned silhouette pixel is at
+    scipy's Euclidean distance (the index may differ only between equally near pixels)."""
+    rng = np.random.default_rng(int(density * 1000))
+    for _ in range(40):
+        h, w = rng.integers(1, 50, size=2)
+        feature = rng.random((h, w)) < density
+        feature[rng.integers(h), rng.integers(w)] = True
+        distance = ndimage.distance_transform_edt(~feature)
+        nearest = np.empty((2, h, w), dtype=np.int32)
+        _nearest_feature_kernel(feature, nearest)
+        assert feature[nearest[0], nearest[1]].all()
+        rows, cols = np.mgrid[:h, :w]
+        assert np.allclose(np.hypot(nearest[0] - rows, nearest[1] - cols), distance)

@@ -34,7 +34,6 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
-from scipy import ndimage
 
 from hand_tracking.render.camera import PinholeCamera
 
@@ -178,10 +177,61 @@ def _silhouette(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int], marg
     mask[rows, cols] = True
     r0, c0 = max(rows.min() - margin, 0), max(cols.min() - margin, 0)
     r1, c1 = min(rows.max() + margin + 1, shape[0]), min(cols.max() + margin + 1, shape[1])
-    _, nearest = ndimage.distance_transform_edt(~mask[r0:r1, c0:c1], return_indices=True)
+    nearest = np.empty((2, r1 - r0, c1 - c0), dtype=np.int32)
+    _nearest_feature_kernel(np.ascontiguousarray(mask[r0:r1, c0:c1]), nearest)
     nearest[0] += r0
     nearest[1] += c0
-    return Silhouette(mask, nearest.astype(np.int32), (int(r0), int(c0)))
+    return Silhouette(mask, nearest, (int(r0), int(c0)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _nearest_feature_kernel(feature, nearest):
+    """For every pixel of ``feature`` (h, w) bool (at least one True), the row and column of a
+    True pixel at the least Euclidean distance, into ``nearest`` (2, h, w): the exact separable
+    transform of Felzenszwalb and Huttenlocher (2012), columns then rows (what
+    ``scipy.ndimage.distance_transform_edt(~feature, return_indices=True)`` gives, ties aside).
+    """
+    h, w = feature.shape
+    big = h + w + 1
+    column_row = np.empty((h, w), dtype=np.int64)  # nearest feature row within each column
+    for c in range(w):
+        last = -big
+        for r in range(h):
+            if feature[r, c]:
+                last = r
+            column_row[r, c] = last
+        last = 2 * big
+        for r in range(h - 1, -1, -1):
+            if feature[r, c]:
+                last = r
+            if last - r < r - column_row[r, c]:
+                column_row[r, c] = last
+    sites = np.empty(w, dtype=np.int64)  # the columns whose parabolas form the lower envelope
+    starts = np.empty(w + 1)              # where each one's part of the envelope starts
+    f = np.empty(w)                       # squared row distance to the feature in each column
+    for r in range(h):
+        for q in range(w):
+            dr = r - column_row[r, q]
+            f[q] = dr * dr if abs(dr) < big else np.inf
+        k = -1
+        for q in range(w):
+            if f[q] == np.inf:
+                continue
+            start = -np.inf
+            while k >= 0:  # the parabolas q hides drop out of the envelope
+                p = sites[k]
+                start = ((f[q] + q * q) - (f[p] + p * p)) / (2.0 * (q - p))
+                if start > starts[k]:
+                    break
+                k -= 1
+            k += 1
+            sites[k], starts[k], starts[k + 1] = q, start if k > 0 else -np.inf, np.inf
+        j = 0
+        for q in range(w):
+            while starts[j + 1] < q:
+                j += 1
+            nearest[0, r, q] = column_row[r, sites[j]]
+            nearest[1, r, q] = sites[j]
 
 
 def depth_normals(camera: PinholeCamera, depth_mm: np.ndarray, rows: np.ndarray, cols: np.ndarray,
