@@ -1,0 +1,194 @@
+"""The contact-force QP of Eq. III.23, set up once and updated in place (OSQP, warm-started).
+
+For up to ``slots`` contact patches k (one per hand link), each with a centre of pressure r_k
+(relative to the object's COM) and an inward normal n_k, find forces f_k = B_k lambda_k inside a
+polyhedral friction cone (``edges`` unit generators, lambda >= 0) and torsional torques l_k n_k
+(|l_k| <= ``torsion_radius`` times the normal force) minimising
+
+    a1 |sum f_k + G - f_v|^2 + a2 |(sum r_k x f_k + l_k n_k - tau_v) / L|^2
+    + a3 sum |f_k|^2 + a4 sum (l_k / L)^2
+
+(L: the object's size, so that torques weigh like forces). The variables are
+x = [lambda (slots * edges), l (slots), w (6)] with the net wrench w an auxiliary variable tied
+by six equality rows, which keeps P and A sparse and their patterns fixed: a step changes only
+A's wrench-map values, q, and the bounds (patches not in contact are bounded to zero).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+#: Eq. III.23 weights alpha_1..4 (the paper's values)
+ALPHAS = (1.0, 1.0, 0.1, 0.1)
+
+
+@dataclass
+class QPSolution:
+    """forces (slots, 3), torsion (slots,) signed magnitudes along n_k, status, iterations."""
+
+    forces: np.ndarray
+    torsion: np.ndarray
+    solved: bool
+    iterations: int
+
+
+def cone_edges(normals: np.ndarray, mu: float, edges: int) -> np.ndarray:
+    """Unit generators (k, edges, 3) of the friction pyramids around unit normals (k, 3)."""
+    normals = np.asarray(normals, dtype=float)
+    n0, n1, n2 = normals[:, 0], normals[:, 1], normals[:, 2]
+    use_x = np.abs(n0) < 0.9  # cross with x (else y) for a tangent
+    t1 = np.stack([np.where(use_x, 0.0, -n2), np.where(use_x, n2, 0.0),
+                   np.where(use_x, -n1, n0)], axis=1)
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    t2 = np.stack([n1 * t1[:, 2] - n2 * t1[:, 1], n2 * t1[:, 0] - n0 * t1[:, 2],
+                   n0 * t1[:, 1] - n1 * t1[:, 0]], axis=1)
+    angles = 2 * np.pi * np.arange(edges) / edges
+    tangents = (np.cos(angles)[None, :, None] * t1[:, None] + np.sin(angles)[None, :, None] * t2[:, None])
+    return (normals[:, None] + mu * tangents) / np.sqrt(1 + mu**2)
+
+
+class ContactForceQP:
+    """Eq. III.23 for up to ``slots`` patches; :meth:`solve` updates the problem and solves."""
+
+    def __init__(self, slots: int, mu: float, length: float, edges: int = 4,
+                 torsion_radius: float = 0.005, alphas: tuple[float, ...] = ALPHAS) -> None:
+        if not (slots > 0 and mu > 0 and length > 0 and edges >= 3):
+            raise ValueError("need slots > 0, mu > 0, length > 0 and edges >= 3")
+        self.slots, self.mu, self.length, self.edges = slots, mu, length, edges
+        self.torsion_radius, self.alphas = torsion_radius, alphas
+        e = slots * edges
+        self._n = e + slots + 6
+        self._lam, self._l, self._w = slice(0, e), slice(e, e + slots), slice(e + slots, self._n)
+        self._pattern()
+        self._solver = osqp.OSQP()
+        self._solver.setup(self._P, np.zeros(self._n), self._A, self._lower, self._upper,
+                           verbose=False, warm_starting=True, polishing=False, eps_abs=1e-4,
+                           eps_rel=1e-4, max_iter=400, adaptive_rho=True, check_termination=5)
+        self._gens = np.zeros((slots, edges, 3))
+        self._active: np.ndarray | None = None
+        self._points = self._normals = np.zeros((slots, 3))
+        #: how many solves rebuilt the wrench map (the rest reused the factorisation)
+        self.refreshes = 0
+
+    def _pattern(self) -> None:
+        """Fixed sparsity of P and A; the triplet order of A's wrench entries is remembered."""
+        k, m, n = self.slots, self.edges, self._n
+        a1, a2, a3, a4 = self.alphas
+        L = self.length
+        # P: a3 |B lambda|^2 per patch (B^T B depends only on mu), a4 (l/L)^2, a1/a2 |w|^2
+        generators = cone_edges(np.tile([[0.0, 0, 1]], (1, 1)), self.mu, m)[0]
+        gram = generators @ generators.T
+        rows, cols, vals = [], [], []
+        for s in range(k):
+            for i in range(m):
+                for j in range(i, m):
+                    rows.append(s * m + i), cols.append(s * m + j), vals.append(2 * a3 * gram[i, j])
+        for s in range(k):
+            rows.append(k * m + s), cols.append(k * m + s), vals.append(2 * a4 / L**2)
+        for d in range(6):
+            weight = a1 if d < 3 else a2 / L**2
+            rows.append(k * m + k + d), cols.append(k * m + k + d), vals.append(2 * weight)
+        self._P = sp.csc_matrix((vals, (rows, cols)), shape=(n, n))
+        self._w_weights = np.array([a1] * 3 + [a2 / L**2] * 3)
+        # A rows: 0..5 wrench equality (w - W x = 0); then lambda >= 0; l bounds; torsion cone
+        rows, cols = [], []
+        for s in range(k):
+            for i in range(m):
+                for d in range(6):
+                    rows.append(d), cols.append(s * m + i)
+        for s in range(k):
+            for d in range(3, 6):
+                rows.append(d), cols.append(k * m + s)
+        self._n_wrench = len(rows)
+        fixed_vals = []
+        for d in range(6):
+            rows.append(d), cols.append(k * m + k + d), fixed_vals.append(1.0)
+        base = 6
+        for v in range(k * m):
+            rows.append(base + v), cols.append(v), fixed_vals.append(1.0)
+        base += k * m
+        for s in range(k):
+            rows.append(base + s), cols.append(k * m + s), fixed_vals.append(1.0)
+        base += k
+        normal_share = 1.0 / np.sqrt(1 + self.mu**2)  # n . e_i of every generator
+        for sign_row, sign in ((0, 1.0), (k, -1.0)):
+            for s in range(k):
+                for i in range(m):
+                    rows.append(base + sign_row + s), cols.append(s * m + i)
+                    fixed_vals.append(self.torsion_radius * normal_share)
+                rows.append(base + sign_row + s), cols.append(k * m + s), fixed_vals.append(sign)
+        n_rows = base + 2 * k
+        ids = np.arange(1, len(rows) + 1, dtype=float)
+        A = sp.csc_matrix((ids, (rows, cols)), shape=(n_rows, n))
+        self._order = A.data.astype(int) - 1  # CSC data position -> triplet index
+        self._triplets = np.zeros(len(rows))
+        self._triplets[self._n_wrench:] = fixed_vals
+        self._triplets[:self._n_wrench] = 1.0  # placeholders: the pattern must hold no zeros
+        A.data = self._triplets[self._order]
+        self._A = A
+        inf = np.inf
+        self._lower = np.concatenate([np.zeros(6), np.zeros(k * m), np.zeros(k), np.zeros(2 * k)])
+        self._upper = np.concatenate([np.zeros(6), np.zeros(k * m), np.zeros(k), np.full(2 * k, inf)])
+        self._A_rows = n_rows
+        self._l_rows = slice(6 + k * m, 6 + k * m + k)
+        self._lam_rows = slice(6, 6 + k * m)
+
+    def solve(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray,
+              target_force: np.ndarray, target_torque: np.ndarray) -> QPSolution:
+        """Contact forces for the patches ``active`` (slots,) bool with COPs ``points`` (slots, 3)
+        relative to the COM and inward unit ``normals`` (slots, 3): the net force should be
+        ``target_force`` (f_v - G) and the net torque ``target_torque`` (tau_v).
+
+        The wrench map (A's values; changing them refactors the KKT system) is refreshed only
+        when the active set changes or a patch moved more than ``refresh_distance`` / turned
+        more than ``refresh_angle`` since the last refresh; otherwise only q and the bounds
+        change and the solve reuses the factorisation.
+        """
+        k, m = self.slots, self.edges
+        active = np.asarray(active, dtype=bool)
+        normals = np.where(active[:, None], normals, [0.0, 0, 1])
+        if self._needs_refresh(active, points, normals):
+            self._refresh(active, points, normals)
+        q = np.zeros(self._n)
+        q[self._w] = -2 * self._w_weights * np.concatenate([target_force, target_torque])
+        upper, lower = self._upper.copy(), self._lower.copy()
+        upper[self._lam_rows] = np.repeat(np.where(active, np.inf, 0.0), m)
+        lower[self._l_rows] = np.where(active, -np.inf, 0.0)
+        upper[self._l_rows] = np.where(active, np.inf, 0.0)
+        self._solver.update(q=q, l=lower, u=upper)
+        result = self._solver.solve()
+        solved = result.info.status_val in (1, 2)  # solved, solved inaccurate
+        x = result.x if solved else np.zeros(self._n)
+        lam = np.clip(x[self._lam].reshape(k, m), 0.0, None)
+        forces = np.einsum("km,kmc->kc", lam, self._gens)
+        torsion = np.where(active, x[self._l], 0.0)
+        return QPSolution(forces, torsion, bool(solved), int(result.info.iter))
+
+    refresh_distance = 0.001
+    refresh_angle = 0.05
+
+    def _needs_refresh(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray) -> bool:
+        if self._active is None or np.any(active != self._active):
+            return True
+        moved = np.einsum("kc,kc->k", points - self._points, points - self._points)
+        turned = np.einsum("kc,kc->k", normals, self._normals)
+        return bool(np.any(moved[active] > self.refresh_distance**2)
+                    or np.any(turned[active] < np.cos(self.refresh_angle)))
+
+    def _refresh(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray) -> None:
+        k, m = self.slots, self.edges
+        gens = cone_edges(normals, self.mu, m)
+        p = np.broadcast_to(points[:, None, :], gens.shape)
+        moments = np.stack([p[..., 1] * gens[..., 2] - p[..., 2] * gens[..., 1],
+                            p[..., 2] * gens[..., 0] - p[..., 0] * gens[..., 2],
+                            p[..., 0] * gens[..., 1] - p[..., 1] * gens[..., 0]], axis=-1)
+        self._triplets[: k * m * 6] = -np.concatenate([gens, moments], axis=2).reshape(-1)
+        self._triplets[k * m * 6: self._n_wrench] = -normals.reshape(-1)
+        self._solver.update(Ax=self._triplets[self._order])
+        self._gens = gens
+        self._active, self._points, self._normals = active.copy(), points.copy(), normals.copy()
+        self.refreshes += 1

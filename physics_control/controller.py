@@ -1,0 +1,157 @@
+"""The grasp controller of Sec. III.5: tau = tau_active + tau_gravity + tau_grasp (Eq. III.19).
+
+Pure numpy on arrays the simulation hands over (joint state, mass matrix, gravity torques,
+contact patches, joint frames); no pybullet here.
+
+- tau_active (Eq. III.20): PD servos toward the reference pose, per-joint gains of Table III.1.
+  They are evaluated as *stable* PD (Tan, Liu & Turk 2011): the error is taken at the next step
+  and the damping acts on the predicted velocity through (M + dt Kd), which keeps the paper's
+  stiff gains stable on light phalanges at a 1 ms step (explicit PD diverges there). The damping
+  acts on the velocity error with respect to the reference.
+- tau_gravity: inverse dynamics at zero velocity and acceleration, h(q).
+- tau_grasp (Eq. III.21): sum_k J_k^T [f_k; l_k n_k] of the QP's contact forces (Eq. III.23)
+  realising the object's virtual force and torque (Eq. III.22, PD on the object's reference;
+  the gains act per unit mass / inertia so one setting serves light and heavy objects). Not
+  applied during reaching and closing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .contact_qp import ContactForceQP, QPSolution
+from .hand_urdf import JOINT_AXES, PRISMATIC, URDF_JOINTS
+
+#: Table III.1 (Kp, Kd) by joint: root, then fingers "1" (root side) to "3" (tip)
+TABLE_III_1: dict[str, tuple[float, float]] = {
+    "root_translate": (400.0, 50.0), "root_rotate": (600.0, 50.0),
+    "thumb1": (10.0, 0.3), "thumb2": (8.0, 0.2), "thumb3": (4.0, 0.4),
+    "index1": (4.0, 0.2), "index2": (3.0, 0.1), "index3": (2.0, 0.1),
+    "middle1": (4.0, 0.4), "middle2": (4.0, 0.1), "middle3": (2.0, 0.1),
+    "ring1": (4.0, 0.4), "ring2": (3.0, 0.1), "ring3": (2.0, 0.1),
+    "pinky1": (4.0, 0.4), "pinky2": (3.0, 0.1), "pinky3": (2.0, 0.1),
+    "object_translate": (5.0, 0.5), "object_rotate": (5.0, 0.5),
+}
+_JOINT_RANK = {"tm": 1, "mcp": 1, "pip": 2, "dip": 3, "ip": 3}
+#: the three controllers: the paper's and its two baselines (Sec. III.8.2)
+MODES = ("full", "pd", "pd_gravity")
+
+
+def _table_key(joint: str) -> str:
+    if joint.startswith("root_t"):
+        return "root_translate"
+    if joint.startswith("root_r"):
+        return "root_rotate"
+    finger, part = joint.split("_")[:2]
+    rank = 2 if (finger, part) == ("thumb", "mcp") else _JOINT_RANK[part]
+    return f"{finger}{rank}"
+
+
+def joint_gains(table: dict[str, tuple[float, float]] = TABLE_III_1) -> tuple[np.ndarray, np.ndarray]:
+    """Kp (33,) and Kd (33,) in URDF_JOINTS order from a Table III.1-style dict."""
+    pairs = np.array([table[_table_key(j)] for j in URDF_JOINTS])
+    return pairs[:, 0].copy(), pairs[:, 1].copy()
+
+
+def stable_pd(q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray,
+              mass_matrix: np.ndarray, kp: np.ndarray, kd: np.ndarray, dt: float) -> np.ndarray:
+    """tau_active: PD toward (q_ref, qd_ref) evaluated at the next step (stable PD)."""
+    spring = -kp * (q + dt * qd - q_ref)
+    damper = -kd * (qd - qd_ref)
+    qdd = np.linalg.solve(mass_matrix + np.diag(dt * kd), spring + damper)
+    return spring + damper - kd * dt * qdd
+
+
+def rotation_error(q_ref: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Rotation vector (3,) of q_ref * q^-1 (quaternions x y z w), the shorter way round."""
+    x1, y1, z1, w1 = q_ref
+    x2, y2, z2, w2 = -q[0], -q[1], -q[2], q[3]
+    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    v = np.array([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                  w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                  w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    if w < 0:
+        w, v = -w, -v
+    s = float(np.sqrt(v @ v))
+    return v * (2.0 * np.arctan2(s, w) / s) if s > 1e-12 else 2.0 * v
+
+
+@dataclass
+class ObjectTarget:
+    """The object's reference (COM) and state, world frame, for Eq. III.22."""
+
+    position: np.ndarray
+    quaternion: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+
+
+def virtual_wrench(ref: ObjectTarget, now: ObjectTarget, mass: float, inertia_world: np.ndarray,
+                   gains: tuple[float, float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. III.22 per unit mass/inertia: f_v (3,), tau_v (3,)."""
+    kp_t, kd_t, kp_r, kd_r = gains
+    force = mass * (kp_t * (ref.position - now.position) - kd_t * (now.velocity - ref.velocity))
+    accel = kp_r * rotation_error(ref.quaternion, now.quaternion) - kd_r * (
+        now.angular_velocity - ref.angular_velocity)
+    return force, inertia_world @ accel
+
+
+def grasp_torques(forces: np.ndarray, torsion: np.ndarray, points: np.ndarray,
+                  normals: np.ndarray, origins: np.ndarray, axes: np.ndarray,
+                  chain: np.ndarray) -> np.ndarray:
+    """tau_grasp = sum_k J_k^T [f_k; l_k n_k] (33,).
+
+    forces, points, normals : (k, 3) world force of the hand on the object, COP, unit normal
+    torsion : (k,) ; origins, axes : (33, 3) world joint origins and unit axes
+    chain   : (k, 33) bool, joint j moves patch k's link
+    """
+    arm = points[None, :, :] - origins[:, None, :]  # (33, k, 3)
+    f = forces[None]
+    moment = np.stack([arm[..., 1] * f[..., 2] - arm[..., 2] * f[..., 1],
+                       arm[..., 2] * f[..., 0] - arm[..., 0] * f[..., 2],
+                       arm[..., 0] * f[..., 1] - arm[..., 1] * f[..., 0]], axis=-1)
+    moment += (torsion[:, None] * normals)[None]
+    revolute = np.einsum("jc,jkc->jk", axes, moment)
+    prismatic = axes @ forces.T  # (33, k)
+    per_patch = np.where(PRISMATIC[:, None], prismatic, revolute)
+    return (per_patch * chain.T).sum(axis=1)
+
+
+def joint_frames(positions: np.ndarray, quaternions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World origins (33, 3) and axes (33, 3) of the joints from their child link frames."""
+    x, y, z, w = quaternions.T
+    a = JOINT_AXES
+    # rotate a by each quaternion: a + 2w (v x a) + 2 v x (v x a)
+    v = np.stack([x, y, z], axis=1)
+    t = 2 * np.cross(v, a)
+    return positions, a + w[:, None] * t + np.cross(v, t)
+
+
+class GraspController:
+    """Torques for one step; holds the gains and the warm-started contact QP.
+
+    mode : "full" (Eq. III.19), "pd" (tau_active only) or "pd_gravity" (+ tau_gravity)
+    """
+
+    def __init__(self, mode: str, dt: float, mu: float, object_size: float, slots: int,
+                 table: dict[str, tuple[float, float]] = TABLE_III_1) -> None:
+        if mode not in MODES:
+            raise ValueError(f"controller must be one of {MODES}, got {mode!r}")
+        self.mode, self.dt = mode, dt
+        self.kp, self.kd = joint_gains(table)
+        self.object_gains = table["object_translate"] + table["object_rotate"]
+        self.qp = ContactForceQP(slots, mu, object_size) if mode == "full" else None
+        self.last_qp: QPSolution | None = None
+
+    def active(self, q, qd, q_ref, qd_ref, mass_matrix) -> np.ndarray:
+        return stable_pd(q, qd, q_ref, qd_ref, mass_matrix, self.kp, self.kd, self.dt)
+
+    def contact_forces(self, active: np.ndarray, points_rel: np.ndarray, normals: np.ndarray,
+                       ref: ObjectTarget, now: ObjectTarget, mass: float, inertia_world: np.ndarray,
+                       gravity: np.ndarray) -> QPSolution:
+        """The QP's forces for the patches (COPs relative to the COM) realising Eq. III.22."""
+        force, torque = virtual_wrench(ref, now, mass, inertia_world, self.object_gains)
+        self.last_qp = self.qp.solve(active, points_rel, normals, force - mass * gravity, torque)
+        return self.last_qp

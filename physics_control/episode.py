@@ -1,0 +1,163 @@
+"""One controlled simulation of a reference: the step loop, perturbations, per-stage timings.
+
+:func:`run_episode` builds the world, steps it once per reference row with the controller's
+torques, applies scheduled perturbations, records the object's pose against its reference, and
+stops early with a reason when the simulation diverges. It returns an :class:`EpisodeResult`;
+judging success is :mod:`physics_control.evaluation`'s job.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from grasp_synthesis.objects import GraspObject
+
+from .controller import GraspController, ObjectTarget, grasp_torques, joint_frames
+from .reference import Reference
+from .world import SimWorld
+
+#: stages timed in every step, in loop order
+STAGES = ("state", "dynamics", "pd", "contacts", "qp", "jacobian", "step")
+#: divergence limits: joint speed rad/s (or m/s), object speed m/s, distance from reference m
+_MAX_JOINT_SPEED, _MAX_OBJECT_SPEED, _MAX_DISTANCE = 200.0, 20.0, 1.0
+
+#: a perturbation: called before each step with (world, step index)
+Event = Callable[[SimWorld, int], None]
+
+
+@dataclass
+class EpisodeResult:
+    """What happened. Poses every ``record_every`` steps from step 0.
+
+    object_pose, reference_pose : (m, 7) object frame, world ; steps : (m,) step index
+    stage_ms : mean milliseconds per step of each of :data:`STAGES` ; qp_ms : per QP solve
+    """
+
+    steps: np.ndarray
+    object_pose: np.ndarray
+    reference_pose: np.ndarray
+    stage_ms: dict[str, float]
+    qp_ms: float
+    wall_s: float
+    simulated_s: float
+    diverged: str = ""
+    qp_failures: int = 0
+    contact_force_n: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    hand_q: np.ndarray = field(default_factory=lambda: np.zeros((0, 33)))
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.simulated_s / self.wall_s if self.wall_s > 0 else float("nan")
+
+
+def _target(pose_com: np.ndarray, velocity: np.ndarray, angular: np.ndarray) -> ObjectTarget:
+    return ObjectTarget(pose_com[:3], pose_com[3:], velocity, angular)
+
+
+def _divergence(q: np.ndarray, qd: np.ndarray, tau: np.ndarray, object_speed: float,
+                distance: float) -> str:
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(tau))):
+        return "non-finite joint state or torque"
+    if np.abs(qd).max() > _MAX_JOINT_SPEED:
+        return f"joint speed {np.abs(qd).max():.0f} > {_MAX_JOINT_SPEED:.0f}"
+    if object_speed > _MAX_OBJECT_SPEED:
+        return f"object speed {object_speed:.1f} m/s > {_MAX_OBJECT_SPEED:.0f} m/s"
+    if distance > _MAX_DISTANCE:
+        return f"object {distance:.2f} m from its reference"
+    return ""
+
+
+class Episode:
+    """A world set up for one reference, ready to :meth:`run` (used once)."""
+
+    def __init__(self, reference: Reference, obj: GraspObject, mode: str = "full",
+                 mu: float | None = None) -> None:
+        self.reference = reference
+        self.world = SimWorld(obj, reference.mount, reference.object_pose[0], dt=reference.dt)
+        self.world.reset_hand(reference.q[0])
+        size = float(np.linalg.norm(obj.extents)) / 2
+        self.controller = GraspController(mode, reference.dt, obj.friction if mu is None else mu,
+                                          size, len(self.world.links))
+        self.chain = self.world.chain_mask()
+
+    def run(self, events: tuple[Event, ...] = (), steps: int | None = None,
+            record_every: int = 10, on_step: Callable[[int], None] | None = None) -> EpisodeResult:
+        ref, world, ctl = self.reference, self.world, self.controller
+        steps = ref.steps if steps is None else min(steps, ref.steps)
+        stage = dict.fromkeys(STAGES, 0.0)
+        qp_time, qp_count, qp_failures = 0.0, 0, 0
+        recorded, poses, refs, forces, hands = [], [], [], [], []
+        reason = ""
+        grasp = ctl.mode == "full"
+        wall0 = time.perf_counter()
+        i = 0
+        for i in range(steps):
+            t0 = time.perf_counter()
+            for event in events:
+                event(world, i)
+            q, qd = world.hand_state()
+            t1 = time.perf_counter()
+            mass_matrix, gravity_tau = world.dynamics(q)
+            t2 = time.perf_counter()
+            tau = ctl.active(q, qd, ref.q[i], ref.qd[i], mass_matrix)
+            if ctl.mode != "pd":
+                tau += gravity_tau
+            t3 = t4 = t5 = time.perf_counter()
+            if grasp and i >= ref.grasp_start:
+                patches = world.contact_patches()
+                if patches.active.any():
+                    now = world.object_state()
+                    com_ref = world.com_pose(ref.object_pose[i])
+                    rot = Rotation.from_quat(now.quaternion).as_matrix()
+                    inertia = rot @ np.diag(world.object_inertia()) @ rot.T
+                    t4 = time.perf_counter()
+                    solution = ctl.contact_forces(
+                        patches.active, patches.points - now.position, patches.normals,
+                        _target(com_ref, ref.object_velocity[i], ref.object_angular_velocity[i]),
+                        _target(np.concatenate([now.position, now.quaternion]), now.velocity,
+                                now.angular_velocity),
+                        world.object_mass(), inertia, world.gravity)
+                    t5 = time.perf_counter()
+                    qp_time += t5 - t4
+                    qp_count += 1
+                    qp_failures += not solution.solved
+                    origins, axes = joint_frames(*world.link_frames())
+                    tau += grasp_torques(solution.forces, solution.torsion, patches.points,
+                                         patches.normals, origins, axes, self.chain)
+                else:
+                    t4 = t5 = time.perf_counter()
+            t6 = time.perf_counter()
+            world.step(tau)
+            t7 = time.perf_counter()
+            for name, dt in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5,
+                                         t7 - t6)):
+                stage[name] += dt
+            if i % record_every == 0 or i == steps - 1:
+                pose = world.object_pose()
+                recorded.append(i), poses.append(pose), refs.append(ref.object_pose[i])
+                hands.append(q)
+                forces.append(sum(c[9] for c in world.contact_points()))
+                speed = float(np.linalg.norm(world.object_state().velocity))
+                reason = _divergence(q, qd, tau, speed,
+                                     float(np.linalg.norm(pose[:3] - ref.object_pose[i, :3])))
+                if reason:
+                    reason = f"diverged at t = {i * ref.dt:.3f} s: {reason}"
+                    break
+            if on_step is not None:
+                on_step(i)
+        wall = time.perf_counter() - wall0
+        done = i + 1
+        return EpisodeResult(
+            steps=np.array(recorded), object_pose=np.array(poses), reference_pose=np.array(refs),
+            stage_ms={k: 1e3 * v / done for k, v in stage.items()},
+            qp_ms=1e3 * qp_time / qp_count if qp_count else float("nan"),
+            wall_s=wall, simulated_s=done * ref.dt, diverged=reason, qp_failures=qp_failures,
+            contact_force_n=np.array(forces), hand_q=np.array(hands))
+
+    def close(self) -> None:
+        self.world.close()

@@ -1,0 +1,257 @@
+"""The pybullet scene: table plane at z = 0, the hand on its root mount, the object.
+
+One :class:`SimWorld` owns one pybullet client (DIRECT, headless). It reads and writes state in
+numpy arrays; poses of the object are given and returned for its **object frame** (see
+``grasp_synthesis.objects``) or its centre of mass (``*_com``), whichever the caller needs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+from scipy.spatial.transform import Rotation
+
+from grasp_synthesis.objects import GraspObject
+
+from .hand_urdf import LINK_BONES, URDF_JOINTS, write_hand_urdf
+from .root import RootMount
+
+#: gravity, m/s^2
+GRAVITY = 9.81
+#: Coulomb friction of the hand's skin (pybullet multiplies the two bodies' coefficients)
+HAND_FRICTION = 1.0
+
+
+@dataclass
+class ObjectState:
+    """Centre-of-mass state of the object, world frame."""
+
+    position: np.ndarray
+    quaternion: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+
+
+def _pose_matrix(position: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3] = Rotation.from_quat(quaternion).as_matrix()
+    out[:3, 3] = position
+    return out
+
+
+@dataclass
+class Patches:
+    """Contact patches per hand collision link (``SimWorld.link_bones`` order).
+
+    active : (k,) bool ; points : (k, 3) world centre of pressure ; normals : (k, 3) unit,
+    the direction the hand pushes the object ; force : (k,) pybullet's normal force, N
+    """
+
+    active: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+    force: np.ndarray
+
+
+class SimWorld:
+    """Hand + object + table in one pybullet DIRECT client, stepped at ``dt`` seconds."""
+
+    def __init__(self, obj: GraspObject, mount: RootMount, object_pose: np.ndarray,
+                 dt: float = 1e-3, hand_urdf: Path | None = None) -> None:
+        if not obj.mass > 0:
+            raise ValueError(f"the object must have a positive mass, got {obj.mass} kg")
+        self.dt, self.object, self.mount = dt, obj, mount
+        self.client = p.connect(p.DIRECT)
+        c = self.client
+        self.set_gravity(np.array([0.0, 0.0, -GRAVITY]))
+        p.setTimeStep(dt, physicsClientId=c)
+        plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
+        self.table = p.createMultiBody(0, plane, physicsClientId=c)
+        path = write_hand_urdf() if hand_urdf is None else hand_urdf
+        self.hand = p.loadURDF(str(path), mount.position.tolist(), mount.quaternion.tolist(),
+                               useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE,
+                               physicsClientId=c)
+        self.joints = list(range(p.getNumJoints(self.hand, physicsClientId=c)))
+        names = tuple(p.getJointInfo(self.hand, j, physicsClientId=c)[1].decode() for j in self.joints)
+        if names != URDF_JOINTS:
+            raise ValueError("the hand URDF's joints are not URDF_JOINTS")
+        links = {p.getJointInfo(self.hand, j, physicsClientId=c)[12].decode(): j for j in self.joints}
+        self.link_bones = LINK_BONES
+        #: pybullet link index of every collision link (palm first), in link_bones order
+        self.links = np.array([links[b] for b in self.link_bones])
+        p.setJointMotorControlArray(self.hand, self.joints, p.VELOCITY_CONTROL,
+                                    forces=[0.0] * len(self.joints), physicsClientId=c)
+        for link in [-1] + self.joints:
+            p.changeDynamics(self.hand, link, lateralFriction=HAND_FRICTION, linearDamping=0.0,
+                             angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
+        self._zeros = [0.0] * len(self.joints)
+        self._slot = {int(link): k for k, link in enumerate(self.links)}
+        self.body = self._load_object(obj)
+        self.com_offset = self._com_offset()
+        self.set_object_pose(object_pose)
+
+    # -- object -----------------------------------------------------------------------------
+    def _load_object(self, obj: GraspObject) -> int:
+        c = self.client
+        if obj.urdf_path is not None:
+            body = p.loadURDF(obj.urdf_path, np.asarray(obj.urdf_origin).tolist(), physicsClientId=c)
+            old_mass, _, inertia = p.getDynamicsInfo(body, -1, physicsClientId=c)[:3]
+            scale = obj.mass / old_mass if old_mass > 0 else 1.0
+            p.changeDynamics(body, -1, mass=obj.mass,
+                             localInertiaDiagonal=(np.asarray(inertia) * scale).tolist(),
+                             physicsClientId=c)
+        else:
+            mesh = obj.mesh
+            shape = p.createCollisionShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(),
+                                           physicsClientId=c)
+            visual = p.createVisualShape(p.GEOM_MESH, vertices=mesh.vertices.tolist(),
+                                         indices=mesh.faces.reshape(-1).tolist(),
+                                         rgbaColor=[0.3, 0.5, 0.8, 1], physicsClientId=c)
+            body = p.createMultiBody(obj.mass, shape, visual, basePosition=[0, 0, 0],
+                                     baseInertialFramePosition=np.asarray(obj.center_of_mass).tolist(),
+                                     physicsClientId=c)
+            inertia = np.diag(mesh.moment_inertia) * obj.mass / mesh.volume
+            p.changeDynamics(body, -1, localInertiaDiagonal=np.abs(inertia).tolist(),
+                             physicsClientId=c)
+        p.changeDynamics(body, -1, lateralFriction=obj.friction, linearDamping=0.0,
+                         angularDamping=0.0, physicsClientId=c)
+        return body
+
+    def _com_offset(self) -> np.ndarray:
+        """COM frame in the object frame (4, 4): read with the object frame at the origin."""
+        position, quaternion = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        return _pose_matrix(np.asarray(position), np.asarray(quaternion))
+
+    def com_pose(self, object_pose: np.ndarray) -> np.ndarray:
+        """COM pose (7,) for an object-frame pose (7,) (x y z qx qy qz qw)."""
+        t = _pose_matrix(object_pose[:3], object_pose[3:]) @ self.com_offset
+        return np.concatenate([t[:3, 3], Rotation.from_matrix(t[:3, :3]).as_quat()])
+
+    def set_object_pose(self, object_pose: np.ndarray) -> None:
+        com = self.com_pose(np.asarray(object_pose, dtype=float))
+        p.resetBasePositionAndOrientation(self.body, com[:3].tolist(), com[3:].tolist(),
+                                          physicsClientId=self.client)
+        p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
+
+    def object_state(self) -> ObjectState:
+        c = self.client
+        position, quaternion = p.getBasePositionAndOrientation(self.body, physicsClientId=c)
+        velocity, angular = p.getBaseVelocity(self.body, physicsClientId=c)
+        return ObjectState(np.array(position), np.array(quaternion), np.array(velocity),
+                           np.array(angular))
+
+    def object_pose(self) -> np.ndarray:
+        """The object frame's world pose (7,)."""
+        s = self.object_state()
+        t = _pose_matrix(s.position, s.quaternion) @ np.linalg.inv(self.com_offset)
+        return np.concatenate([t[:3, 3], Rotation.from_matrix(t[:3, :3]).as_quat()])
+
+    def object_mass(self) -> float:
+        return float(p.getDynamicsInfo(self.body, -1, physicsClientId=self.client)[0])
+
+    def object_inertia(self) -> np.ndarray:
+        """(3,) principal inertia of the object about its COM (its inertial frame's axes)."""
+        return np.array(p.getDynamicsInfo(self.body, -1, physicsClientId=self.client)[2])
+
+    def set_object_dynamics(self, mass: float | None = None, friction: float | None = None) -> None:
+        c = self.client
+        if mass is not None:
+            old_mass, _, inertia = p.getDynamicsInfo(self.body, -1, physicsClientId=c)[:3]
+            p.changeDynamics(self.body, -1, mass=mass, physicsClientId=c,
+                             localInertiaDiagonal=(np.asarray(inertia) * mass / old_mass).tolist())
+        if friction is not None:
+            p.changeDynamics(self.body, -1, lateralFriction=friction, physicsClientId=c)
+
+    def push_object(self, force: np.ndarray) -> None:
+        """Apply a world force (3,) at the object's COM for the next step."""
+        position = self.object_state().position
+        p.applyExternalForce(self.body, -1, np.asarray(force).tolist(), position.tolist(),
+                             p.WORLD_FRAME, physicsClientId=self.client)
+
+    def drop_ball(self, mass: float, position: np.ndarray, radius: float = 0.02) -> int:
+        """A sphere of ``mass`` kg released at rest at ``position``; returns its body id."""
+        c = self.client
+        shape = p.createCollisionShape(p.GEOM_SPHERE, radius=radius, physicsClientId=c)
+        return p.createMultiBody(mass, shape, basePosition=np.asarray(position).tolist(),
+                                 physicsClientId=c)
+
+    def remove(self, body: int) -> None:
+        p.removeBody(body, physicsClientId=self.client)
+
+    # -- hand -------------------------------------------------------------------------------
+    def hand_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint positions and velocities (33,) in URDF_JOINTS order."""
+        states = p.getJointStates(self.hand, self.joints, physicsClientId=self.client)
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def dynamics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint-space inertia M(q) (33, 33) and gravity torques h(q) (33,) under the current
+        gravity (inverse dynamics at zero velocity and acceleration)."""
+        c, values = self.client, q.tolist()
+        mass = np.array(p.calculateMassMatrix(self.hand, values, physicsClientId=c))
+        gravity = np.array(p.calculateInverseDynamics(self.hand, values, self._zeros, self._zeros,
+                                                      physicsClientId=c))
+        return mass, gravity
+
+    def link_frames(self) -> tuple[np.ndarray, np.ndarray]:
+        """World positions (33, 3) and quaternions (33, 4) of every joint's child link frame."""
+        states = p.getLinkStates(self.hand, self.joints, computeForwardKinematics=1,
+                                 physicsClientId=self.client)
+        return np.array([s[4] for s in states]), np.array([s[5] for s in states])
+
+    def chain_mask(self) -> np.ndarray:
+        """(links, 33) bool: joint j moves collision link k (k in ``link_bones`` order)."""
+        parents = [p.getJointInfo(self.hand, j, physicsClientId=self.client)[16] for j in self.joints]
+        mask = np.zeros((len(self.links), len(self.joints)), dtype=bool)
+        for k, link in enumerate(self.links):
+            j = int(link)
+            while j >= 0:
+                mask[k, j] = True
+                j = parents[j]
+        return mask
+
+    def contact_points(self) -> list[tuple]:
+        """pybullet's contact points between the hand (A) and the object (B)."""
+        return p.getContactPoints(self.hand, self.body, physicsClientId=self.client)
+
+    def contact_patches(self, max_distance: float = 0.002) -> "Patches":
+        """One patch per hand link touching the object: centre of pressure, inward normal."""
+        n = len(self.links)
+        weight, points, normals = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3))
+        force = np.zeros(n)
+        for c in self.contact_points():
+            if c[8] > max_distance:
+                continue
+            k = self._slot[c[3]]
+            w = c[9] + 1e-3
+            weight[k] += w
+            points[k] += w * np.asarray(c[6])
+            normals[k] -= w * np.asarray(c[7])  # normal on B points to A: the hand pushes along -n
+            force[k] += c[9]
+        active = weight > 0
+        points[active] /= weight[active, None]
+        norm = np.linalg.norm(normals, axis=1)
+        active &= norm > 1e-9
+        normals[active] /= norm[active, None]
+        return Patches(active, points, normals, force)
+
+    def reset_hand(self, q: np.ndarray) -> None:
+        for j, value in zip(self.joints, q):
+            p.resetJointState(self.hand, j, float(value), 0.0, physicsClientId=self.client)
+
+    def set_gravity(self, gravity: np.ndarray) -> None:
+        """World gravity (3,) m/s^2 (``self.gravity`` keeps it for the controller)."""
+        self.gravity = np.asarray(gravity, dtype=float).copy()
+        p.setGravity(*self.gravity.tolist(), physicsClientId=self.client)
+
+    def step(self, torques: np.ndarray) -> None:
+        p.setJointMotorControlArray(self.hand, self.joints, p.TORQUE_CONTROL,
+                                    forces=torques.tolist(), physicsClientId=self.client)
+        p.stepSimulation(physicsClientId=self.client)
+
+    def close(self) -> None:
+        if p.isConnected(self.client):
+            p.disconnect(self.client)
