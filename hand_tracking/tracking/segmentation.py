@@ -114,9 +114,22 @@ class Segmentation(NamedTuple):
 
 def valid_depth(depth: np.ndarray, config: SegmentationConfig) -> np.ndarray:
     """(h, w) float32 mm with every invalid pixel (non-finite, out of range) set to 0."""
-    depth = np.asarray(depth, dtype=np.float32)
-    ok = np.isfinite(depth) & (depth >= config.min_depth_mm) & (depth <= config.max_depth_mm)
-    return np.where(ok, depth, np.float32(0.0))
+    depth = np.asarray(depth)
+    if depth.dtype.kind not in "uif":
+        depth = depth.astype(np.float32)
+    out = np.empty(depth.shape, dtype=np.float32)
+    _valid_kernel(np.ascontiguousarray(depth), float(config.min_depth_mm),
+                  float(config.max_depth_mm), out)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _valid_kernel(depth, lo, hi, out):
+    """out = depth as float32 where lo <= depth <= hi (so finite), else 0."""
+    flat, flat_out = depth.ravel(), out.ravel()
+    for k in range(flat.shape[0]):
+        z = np.float32(flat[k])
+        flat_out[k] = z if lo <= z <= hi else np.float32(0.0)
 
 
 def empty_segmentation(depth_mm: np.ndarray) -> Segmentation:
@@ -139,15 +152,14 @@ def segment_hand(depth: np.ndarray, camera: PinholeCamera,
     if np.shape(depth) != camera.shape:
         raise ValueError(f"depth image must have shape {camera.shape}, got {np.shape(depth)}")
     depth_mm = valid_depth(depth, config)
-    r0, c0, box = (0, 0, depth_mm) if hint is None else _region_of_interest(depth_mm, camera, config, hint)
-    labels, stats = _components(box, camera, config.continuity_mm, r0, c0)
+    window = _Window.whole(depth_mm.shape) if hint is None else _region_of_interest(camera, config, hint)
+    labels, stats = _components(depth_mm, window, camera, config.continuity_mm)
     blob = _choose_blob(stats, config)
     if blob is None:
         return empty_segmentation(depth_mm)
-    chosen = np.zeros(len(stats) + 1, bool)
-    chosen[blob + 1] = True
-    rows, cols = np.nonzero(chosen[labels + 1])
-    rows, cols = rows + r0, cols + c0
+    chosen = np.zeros(len(stats), bool)
+    chosen[blob] = True
+    rows, cols = _pixels_of(labels, chosen, window.row0, window.col0)
     silhouette = _silhouette(rows, cols, depth_mm.shape, config.silhouette_margin_px)
     points = _backproject(camera, depth_mm, rows, cols)
     if hint is None:
@@ -284,29 +296,44 @@ def _backproject(camera: PinholeCamera, depth_mm: np.ndarray, rows: np.ndarray,
                     axis=1)
 
 
-def _region_of_interest(depth_mm: np.ndarray, camera: PinholeCamera, config: SegmentationConfig,
-                        hint: WristHint) -> tuple[int, int, np.ndarray]:
-    """The box around the hinted hand's ball: (first row, first column, box depth (mm) with the
-    pixels outside the ball's depth range set to 0).
+class _Window(NamedTuple):
+    """The pixels segmentation looks at: rows [row0, row1), columns [col0, col1), depths in
+    [near_mm, far_mm]."""
+
+    row0: int
+    row1: int
+    col0: int
+    col1: int
+    near_mm: float
+    far_mm: float
+
+    @classmethod
+    def whole(cls, shape: tuple[int, int]) -> "_Window":
+        return cls(0, shape[0], 0, shape[1], 0.0, np.inf)
+
+
+_NO_WINDOW = _Window(0, 0, 0, 0, 0.0, 0.0)
+
+
+def _region_of_interest(camera: PinholeCamera, config: SegmentationConfig,
+                        hint: WristHint) -> _Window:
+    """The hinted hand's ball: its image-plane bounding box and depth range.
 
     The ball (radius ``roi_radius_m``) is centred half a hand length from the wrist along the
-    axis; the box is its image-plane bounding box.
+    axis.
     """
     centre = np.asarray(hint.position, float) + 0.5 * config.hand_length_m * np.asarray(hint.axis, float)
     radius = config.roi_radius_m
-    empty = (0, 0, np.zeros((0, 0), np.float32))
     if not np.all(np.isfinite(centre)) or centre[2] + radius <= 0:
-        return empty
+        return _NO_WINDOW
     z_near = max(centre[2] - radius, 1e-3)
     u, v = camera.fx * centre[0] / centre[2] + camera.cx, camera.fy * centre[1] / centre[2] + camera.cy
     du, dv = camera.fx * radius / z_near, camera.fy * radius / z_near
     c0, c1 = max(int(u - du), 0), min(int(u + du) + 1, camera.width)
     r0, r1 = max(int(v - dv), 0), min(int(v + dv) + 1, camera.height)
     if c0 >= c1 or r0 >= r1:
-        return empty
-    box = depth_mm[r0:r1, c0:c1]
-    in_range = (box >= 1e3 * (centre[2] - radius)) & (box <= 1e3 * (centre[2] + radius))
-    return r0, c0, np.where(in_range, box, np.float32(0.0))
+        return _NO_WINDOW
+    return _Window(r0, r1, c0, c1, 1e3 * (centre[2] - radius), 1e3 * (centre[2] + radius))
 
 
 def _choose_blob(stats: np.ndarray, config: SegmentationConfig) -> np.ndarray | None:
@@ -352,33 +379,40 @@ def _find(parent, a):
     return a
 
 
-@numba.njit(cache=True, nogil=True)
-def _label_kernel(depth, continuity, fx, fy, cx, cy, row0, col0, labels, stats):
-    """Union-find labelling of non-zero pixels whose 4-neighbours differ < continuity.
+@numba.njit(cache=True, inline="always")
+def _usable(z, near, far):
+    return z > 0 and near <= z <= far
 
-    Fills labels (h, w) (-1 = invalid) and per label stats: count, the sums of the
-    back-projected x, y, z, then their minima and maxima (metres; the image is the part of a
-    larger one starting at row0, col0); returns the number of labels.
+
+@numba.njit(cache=True, nogil=True)
+def _label_kernel(image, row0, col0, near, far, continuity, fx, fy, cx, cy, labels, stats):
+    """Union-find labelling of the usable pixels (non-zero, depth in [near, far]) of the window
+    of ``image`` starting at (row0, col0) with the shape of ``labels``, joining 4-neighbours
+    that differ < continuity.
+
+    Fills labels (h, w) (-1 = not usable) and per label stats: count, the sums of the
+    back-projected x, y, z, then their minima and maxima (metres); returns the number of labels.
     """
-    h, w = depth.shape
+    h, w = labels.shape
+    depth = image[row0:row0 + h, col0:col0 + w]
     parent = np.arange(h * w)
     for r in range(h):
         for c in range(w):
             z = depth[r, c]
-            if z <= 0:
+            if not _usable(z, near, far):
                 continue
             p = r * w + c
-            if c > 0 and depth[r, c - 1] > 0 and abs(depth[r, c - 1] - z) < continuity:
+            if c > 0 and _usable(depth[r, c - 1], near, far) and abs(depth[r, c - 1] - z) < continuity:
                 a, b = _find(parent, p), _find(parent, p - 1)
                 parent[max(a, b)] = min(a, b)
-            if r > 0 and depth[r - 1, c] > 0 and abs(depth[r - 1, c] - z) < continuity:
+            if r > 0 and _usable(depth[r - 1, c], near, far) and abs(depth[r - 1, c] - z) < continuity:
                 a, b = _find(parent, p), _find(parent, p - w)
                 parent[max(a, b)] = min(a, b)
     n = 0
     for r in range(h):
         for c in range(w):
             z = depth[r, c]
-            if z <= 0:
+            if not _usable(z, near, far):
                 labels[r, c] = -1
                 continue
             p = r * w + c
@@ -409,12 +443,33 @@ def _label_kernel(depth, continuity, fx, fy, cx, cy, row0, col0, labels, stats):
     return n
 
 
-def _components(depth_mm: np.ndarray, camera: PinholeCamera, continuity_mm: float, row0: int = 0,
-                col0: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Depth-continuous components: labels (h, w) int64 (-1 = none) and stats (n_labels, 10)
-    (count, sums of x, y, z, then min/max of x, y, z; metres)."""
-    labels = np.empty(depth_mm.shape, dtype=np.int64)
-    stats = np.empty((depth_mm.size, 10))
-    n = _label_kernel(np.ascontiguousarray(depth_mm), np.float32(continuity_mm), camera.fx,
-                      camera.fy, camera.cx, camera.cy, row0, col0, labels, stats)
+def _components(depth_mm: np.ndarray, window: _Window, camera: PinholeCamera,
+                continuity_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """Depth-continuous components of the window: labels (window h, w) int64 (-1 = none) and
+    stats (n_labels, 10) (count, sums of x, y, z, then min/max of x, y, z; metres)."""
+    labels = np.empty((window.row1 - window.row0, window.col1 - window.col0), dtype=np.int64)
+    stats = np.empty((labels.size, 10))
+    n = _label_kernel(depth_mm, window.row0, window.col0, np.float32(window.near_mm),
+                      np.float32(min(window.far_mm, np.finfo(np.float32).max)),
+                      np.float32(continuity_mm), camera.fx, camera.fy, camera.cx, camera.cy,
+                      labels, stats)
     return labels, stats[:n]
+
+
+@numba.njit(cache=True, nogil=True)
+def _pixels_of(labels, chosen, row0, col0):
+    """Image rows and columns (row-major order) of the pixels whose label is chosen."""
+    h, w = labels.shape
+    count = 0
+    for r in range(h):
+        for c in range(w):
+            if labels[r, c] >= 0 and chosen[labels[r, c]]:
+                count += 1
+    rows, cols = np.empty(count, np.int64), np.empty(count, np.int64)
+    k = 0
+    for r in range(h):
+        for c in range(w):
+            if labels[r, c] >= 0 and chosen[labels[r, c]]:
+                rows[k], cols[k] = r + row0, c + col0
+                k += 1
+    return rows, cols
