@@ -22,6 +22,7 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
+_INF = 1e30  # OSQP's infinity
 #: Eq. III.23 weights alpha_1..4 (the paper's values)
 ALPHAS = (1.0, 1.0, 0.1, 0.1)
 
@@ -68,6 +69,8 @@ class ContactForceQP:
         self._solver.setup(self._P, np.zeros(self._n), self._A, self._lower, self._upper,
                            verbose=False, warm_starting=True, polishing=False, eps_abs=1e-4,
                            eps_rel=1e-4, max_iter=400, adaptive_rho=True, check_termination=5)
+        self._ext = self._solver._solver
+        self._q = np.zeros(self._n)
         self._gens = np.zeros((slots, edges, 3))
         self._active: np.ndarray | None = None
         self._points = self._normals = np.zeros((slots, 3))
@@ -130,7 +133,7 @@ class ContactForceQP:
         self._triplets[:self._n_wrench] = 1.0  # placeholders: the pattern must hold no zeros
         A.data = self._triplets[self._order]
         self._A = A
-        inf = np.inf
+        inf = _INF
         self._lower = np.concatenate([np.zeros(6), np.zeros(k * m), np.zeros(k), np.zeros(2 * k)])
         self._upper = np.concatenate([np.zeros(6), np.zeros(k * m), np.zeros(k), np.full(2 * k, inf)])
         self._A_rows = n_rows
@@ -153,20 +156,22 @@ class ContactForceQP:
         normals = np.where(active[:, None], normals, [0.0, 0, 1])
         if self._needs_refresh(active, points, normals):
             self._refresh(active, points, normals)
-        q = np.zeros(self._n)
+        q = self._q
         q[self._w] = -2 * self._w_weights * np.concatenate([target_force, target_torque])
-        upper, lower = self._upper.copy(), self._lower.copy()
-        upper[self._lam_rows] = np.repeat(np.where(active, np.inf, 0.0), m)
-        lower[self._l_rows] = np.where(active, -np.inf, 0.0)
-        upper[self._l_rows] = np.where(active, np.inf, 0.0)
-        self._solver.update(q=q, l=lower, u=upper)
-        result = self._solver.solve()
-        solved = result.info.status_val in (1, 2)  # solved, solved inaccurate
-        x = result.x if solved else np.zeros(self._n)
+        bound = np.where(active, _INF, 0.0)
+        self._upper[self._lam_rows] = np.repeat(bound, m)
+        self._lower[self._l_rows], self._upper[self._l_rows] = -bound, bound
+        # the extension's solver object: osqp.OSQP's wrappers around these two calls rebuild
+        # an info namespace and warn on every solve, costing more than the solve itself
+        self._ext.update_data_vec(q=q, l=self._lower, u=self._upper)
+        self._ext.solve()
+        info = self._ext.info
+        solved = info.status_val in (1, 2)  # solved, solved inaccurate
+        x = self._ext.solution.x if solved else np.zeros(self._n)
         lam = np.clip(x[self._lam].reshape(k, m), 0.0, None)
         forces = np.einsum("km,kmc->kc", lam, self._gens)
         torsion = np.where(active, x[self._l], 0.0)
-        return QPSolution(forces, torsion, bool(solved), int(result.info.iter))
+        return QPSolution(forces, torsion, bool(solved), int(info.iter))
 
     refresh_distance = 0.001
     refresh_angle = 0.05
@@ -188,7 +193,7 @@ class ContactForceQP:
                             p[..., 0] * gens[..., 1] - p[..., 1] * gens[..., 0]], axis=-1)
         self._triplets[: k * m * 6] = -np.concatenate([gens, moments], axis=2).reshape(-1)
         self._triplets[k * m * 6: self._n_wrench] = -normals.reshape(-1)
-        self._solver.update(Ax=self._triplets[self._order])
+        self._ext.update_data_mat(P_x=None, P_i=None, A_x=self._triplets[self._order], A_i=None)
         self._gens = gens
         self._active, self._points, self._normals = active.copy(), points.copy(), normals.copy()
         self.refreshes += 1

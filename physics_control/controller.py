@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dposv
 
 from .contact_qp import ContactForceQP, QPSolution
 from .hand_urdf import JOINT_AXES, PRISMATIC, URDF_JOINTS
@@ -60,7 +61,8 @@ def stable_pd(q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarr
     """tau_active: PD toward (q_ref, qd_ref) evaluated at the next step (stable PD)."""
     spring = -kp * (q + dt * qd - q_ref)
     damper = -kd * (qd - qd_ref)
-    qdd = np.linalg.solve(mass_matrix + np.diag(dt * kd), spring + damper)
+    system = mass_matrix + np.diag(dt * kd)
+    qdd = dposv(system, spring + damper)[1]  # M + dt Kd is symmetric positive definite
     return spring + damper - kd * dt * qdd
 
 
@@ -108,25 +110,34 @@ def grasp_torques(forces: np.ndarray, torsion: np.ndarray, points: np.ndarray,
     chain   : (k, 33) bool, joint j moves patch k's link
     """
     arm = points[None, :, :] - origins[:, None, :]  # (33, k, 3)
-    f = forces[None]
-    moment = np.stack([arm[..., 1] * f[..., 2] - arm[..., 2] * f[..., 1],
-                       arm[..., 2] * f[..., 0] - arm[..., 0] * f[..., 2],
-                       arm[..., 0] * f[..., 1] - arm[..., 1] * f[..., 0]], axis=-1)
-    moment += (torsion[:, None] * normals)[None]
+    moment = _cross(arm, forces[None]) + (torsion[:, None] * normals)[None]
     revolute = np.einsum("jc,jkc->jk", axes, moment)
     prismatic = axes @ forces.T  # (33, k)
     per_patch = np.where(PRISMATIC[:, None], prismatic, revolute)
     return (per_patch * chain.T).sum(axis=1)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (..., 3) arrays (np.cross costs more for small arrays)."""
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+def quaternion_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion x y z w."""
+    x, y, z, w = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
 def joint_frames(positions: np.ndarray, quaternions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World origins (33, 3) and axes (33, 3) of the joints from their child link frames."""
-    x, y, z, w = quaternions.T
-    a = JOINT_AXES
-    # rotate a by each quaternion: a + 2w (v x a) + 2 v x (v x a)
-    v = np.stack([x, y, z], axis=1)
-    t = 2 * np.cross(v, a)
-    return positions, a + w[:, None] * t + np.cross(v, t)
+    v, w = quaternions[:, :3], quaternions[:, 3:]
+    # rotate each axis a by its quaternion: a + 2w (v x a) + 2 v x (v x a)
+    t = 2 * _cross(v, JOINT_AXES)
+    return positions, JOINT_AXES + w * t + _cross(v, t)
 
 
 class GraspController:

@@ -13,18 +13,23 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from grasp_synthesis.objects import GraspObject
 
-from .controller import GraspController, ObjectTarget, grasp_torques, joint_frames
+from .controller import (GraspController, ObjectTarget, grasp_torques, joint_frames,
+                         quaternion_matrix)
 from .reference import Reference
 from .world import SimWorld
 
 #: stages timed in every step, in loop order
 STAGES = ("state", "dynamics", "pd", "contacts", "qp", "jacobian", "step")
-#: divergence limits: joint speed rad/s (or m/s), object speed m/s, distance from reference m
-_MAX_JOINT_SPEED, _MAX_OBJECT_SPEED, _MAX_DISTANCE = 200.0, 20.0, 1.0
+#: steps between evaluations of the joint-space inertia (it only shapes stable PD's damping
+#: prediction and changes slowly; inverse dynamics for gravity runs every step)
+MASS_MATRIX_EVERY = 4
+#: divergence limits: joint speed rad/s (or m/s), object speed m/s
+_MAX_JOINT_SPEED, _MAX_OBJECT_SPEED = 200.0, 20.0
+#: an object this far (m) from its reference has been dropped: the run stops there
+_DROPPED = 0.3
 
 #: a perturbation: called before each step with (world, step index)
 Event = Callable[[SimWorld, int], None]
@@ -46,6 +51,7 @@ class EpisodeResult:
     wall_s: float
     simulated_s: float
     diverged: str = ""
+    dropped: str = ""
     qp_failures: int = 0
     contact_force_n: np.ndarray = field(default_factory=lambda: np.zeros(0))
     hand_q: np.ndarray = field(default_factory=lambda: np.zeros((0, 33)))
@@ -59,16 +65,13 @@ def _target(pose_com: np.ndarray, velocity: np.ndarray, angular: np.ndarray) -> 
     return ObjectTarget(pose_com[:3], pose_com[3:], velocity, angular)
 
 
-def _divergence(q: np.ndarray, qd: np.ndarray, tau: np.ndarray, object_speed: float,
-                distance: float) -> str:
+def _divergence(q: np.ndarray, qd: np.ndarray, tau: np.ndarray, object_speed: float) -> str:
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(tau))):
         return "non-finite joint state or torque"
     if np.abs(qd).max() > _MAX_JOINT_SPEED:
         return f"joint speed {np.abs(qd).max():.0f} > {_MAX_JOINT_SPEED:.0f}"
     if object_speed > _MAX_OBJECT_SPEED:
         return f"object speed {object_speed:.1f} m/s > {_MAX_OBJECT_SPEED:.0f} m/s"
-    if distance > _MAX_DISTANCE:
-        return f"object {distance:.2f} m from its reference"
     return ""
 
 
@@ -84,6 +87,7 @@ class Episode:
         self.controller = GraspController(mode, reference.dt, obj.friction if mu is None else mu,
                                           size, len(self.world.links))
         self.chain = self.world.chain_mask()
+        self.com_reference = self.world.com_poses(reference.object_pose)
 
     def run(self, events: tuple[Event, ...] = (), steps: int | None = None,
             record_every: int = 10, on_step: Callable[[int], None] | None = None) -> EpisodeResult:
@@ -92,7 +96,7 @@ class Episode:
         stage = dict.fromkeys(STAGES, 0.0)
         qp_time, qp_count, qp_failures = 0.0, 0, 0
         recorded, poses, refs, forces, hands = [], [], [], [], []
-        reason = ""
+        reason = dropped = ""
         grasp = ctl.mode == "full"
         wall0 = time.perf_counter()
         i = 0
@@ -102,7 +106,9 @@ class Episode:
                 event(world, i)
             q, qd = world.hand_state()
             t1 = time.perf_counter()
-            mass_matrix, gravity_tau = world.dynamics(q)
+            if i % MASS_MATRIX_EVERY == 0:
+                mass_matrix = world.mass_matrix(q)
+            gravity_tau = world.gravity_torques(q)
             t2 = time.perf_counter()
             tau = ctl.active(q, qd, ref.q[i], ref.qd[i], mass_matrix)
             if ctl.mode != "pd":
@@ -112,23 +118,25 @@ class Episode:
                 patches = world.contact_patches()
                 if patches.active.any():
                     now = world.object_state()
-                    com_ref = world.com_pose(ref.object_pose[i])
-                    rot = Rotation.from_quat(now.quaternion).as_matrix()
-                    inertia = rot @ np.diag(world.object_inertia()) @ rot.T
+                    rot = quaternion_matrix(now.quaternion)
+                    inertia = (rot * world.object_inertia) @ rot.T
                     t4 = time.perf_counter()
                     solution = ctl.contact_forces(
                         patches.active, patches.points - now.position, patches.normals,
-                        _target(com_ref, ref.object_velocity[i], ref.object_angular_velocity[i]),
-                        _target(np.concatenate([now.position, now.quaternion]), now.velocity,
-                                now.angular_velocity),
-                        world.object_mass(), inertia, world.gravity)
+                        _target(self.com_reference[i], ref.object_velocity[i],
+                                ref.object_angular_velocity[i]),
+                        ObjectTarget(now.position, now.quaternion, now.velocity,
+                                     now.angular_velocity),
+                        world.object_mass, inertia, world.gravity)
                     t5 = time.perf_counter()
                     qp_time += t5 - t4
                     qp_count += 1
                     qp_failures += not solution.solved
                     origins, axes = joint_frames(*world.link_frames())
-                    tau += grasp_torques(solution.forces, solution.torsion, patches.points,
-                                         patches.normals, origins, axes, self.chain)
+                    on = patches.active
+                    tau += grasp_torques(solution.forces[on], solution.torsion[on],
+                                         patches.points[on], patches.normals[on], origins, axes,
+                                         self.chain[on])
                 else:
                     t4 = t5 = time.perf_counter()
             t6 = time.perf_counter()
@@ -143,10 +151,13 @@ class Episode:
                 hands.append(q)
                 forces.append(sum(c[9] for c in world.contact_points()))
                 speed = float(np.linalg.norm(world.object_state().velocity))
-                reason = _divergence(q, qd, tau, speed,
-                                     float(np.linalg.norm(pose[:3] - ref.object_pose[i, :3])))
+                reason = _divergence(q, qd, tau, speed)
                 if reason:
                     reason = f"diverged at t = {i * ref.dt:.3f} s: {reason}"
+                    break
+                distance = float(np.linalg.norm(pose[:3] - ref.object_pose[i, :3]))
+                if distance > _DROPPED:
+                    dropped = f"dropped at t = {i * ref.dt:.3f} s ({distance:.2f} m from reference)"
                     break
             if on_step is not None:
                 on_step(i)
@@ -156,7 +167,8 @@ class Episode:
             steps=np.array(recorded), object_pose=np.array(poses), reference_pose=np.array(refs),
             stage_ms={k: 1e3 * v / done for k, v in stage.items()},
             qp_ms=1e3 * qp_time / qp_count if qp_count else float("nan"),
-            wall_s=wall, simulated_s=done * ref.dt, diverged=reason, qp_failures=qp_failures,
+            wall_s=wall, simulated_s=done * ref.dt, diverged=reason, dropped=dropped,
+            qp_failures=qp_failures,
             contact_force_n=np.array(forces), hand_q=np.array(hands))
 
     def close(self) -> None:

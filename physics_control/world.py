@@ -91,6 +91,7 @@ class SimWorld:
         self._slot = {int(link): k for k, link in enumerate(self.links)}
         self.body = self._load_object(obj)
         self.com_offset = self._com_offset()
+        self._read_dynamics()
         self.set_object_pose(object_pose)
 
     # -- object -----------------------------------------------------------------------------
@@ -125,13 +126,16 @@ class SimWorld:
         position, quaternion = p.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
         return _pose_matrix(np.asarray(position), np.asarray(quaternion))
 
-    def com_pose(self, object_pose: np.ndarray) -> np.ndarray:
-        """COM pose (7,) for an object-frame pose (7,) (x y z qx qy qz qw)."""
-        t = _pose_matrix(object_pose[:3], object_pose[3:]) @ self.com_offset
-        return np.concatenate([t[:3, 3], Rotation.from_matrix(t[:3, :3]).as_quat()])
+    def com_poses(self, object_poses: np.ndarray) -> np.ndarray:
+        """COM poses (n, 7) for object-frame poses (n, 7) (x y z qx qy qz qw)."""
+        object_poses = np.atleast_2d(object_poses)
+        rotations = Rotation.from_quat(object_poses[:, 3:])
+        offset = Rotation.from_matrix(self.com_offset[:3, :3])
+        return np.hstack([object_poses[:, :3] + rotations.apply(self.com_offset[:3, 3]),
+                          (rotations * offset).as_quat()])
 
     def set_object_pose(self, object_pose: np.ndarray) -> None:
-        com = self.com_pose(np.asarray(object_pose, dtype=float))
+        com = self.com_poses(np.asarray(object_pose, dtype=float))[0]
         p.resetBasePositionAndOrientation(self.body, com[:3].tolist(), com[3:].tolist(),
                                           physicsClientId=self.client)
         p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
@@ -149,12 +153,10 @@ class SimWorld:
         t = _pose_matrix(s.position, s.quaternion) @ np.linalg.inv(self.com_offset)
         return np.concatenate([t[:3, 3], Rotation.from_matrix(t[:3, :3]).as_quat()])
 
-    def object_mass(self) -> float:
-        return float(p.getDynamicsInfo(self.body, -1, physicsClientId=self.client)[0])
-
-    def object_inertia(self) -> np.ndarray:
-        """(3,) principal inertia of the object about its COM (its inertial frame's axes)."""
-        return np.array(p.getDynamicsInfo(self.body, -1, physicsClientId=self.client)[2])
+    def _read_dynamics(self) -> None:
+        info = p.getDynamicsInfo(self.body, -1, physicsClientId=self.client)
+        #: object mass, kg, and principal inertia (3,) about the COM (inertial frame axes)
+        self.object_mass, self.object_inertia = float(info[0]), np.array(info[2])
 
     def set_object_dynamics(self, mass: float | None = None, friction: float | None = None) -> None:
         c = self.client
@@ -164,6 +166,7 @@ class SimWorld:
                              localInertiaDiagonal=(np.asarray(inertia) * mass / old_mass).tolist())
         if friction is not None:
             p.changeDynamics(self.body, -1, lateralFriction=friction, physicsClientId=c)
+        self._read_dynamics()
 
     def push_object(self, force: np.ndarray) -> None:
         """Apply a world force (3,) at the object's COM for the next step."""
@@ -187,14 +190,15 @@ class SimWorld:
         states = p.getJointStates(self.hand, self.joints, physicsClientId=self.client)
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
-    def dynamics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Joint-space inertia M(q) (33, 33) and gravity torques h(q) (33,) under the current
-        gravity (inverse dynamics at zero velocity and acceleration)."""
-        c, values = self.client, q.tolist()
-        mass = np.array(p.calculateMassMatrix(self.hand, values, physicsClientId=c))
-        gravity = np.array(p.calculateInverseDynamics(self.hand, values, self._zeros, self._zeros,
-                                                      physicsClientId=c))
-        return mass, gravity
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia M(q) (33, 33)."""
+        return np.array(p.calculateMassMatrix(self.hand, q.tolist(), physicsClientId=self.client))
+
+    def gravity_torques(self, q: np.ndarray) -> np.ndarray:
+        """h(q) (33,) under the current gravity: inverse dynamics at zero velocity and
+        acceleration."""
+        return np.array(p.calculateInverseDynamics(self.hand, q.tolist(), self._zeros,
+                                                   self._zeros, physicsClientId=self.client))
 
     def link_frames(self) -> tuple[np.ndarray, np.ndarray]:
         """World positions (33, 3) and quaternions (33, 4) of every joint's child link frame."""
@@ -222,15 +226,16 @@ class SimWorld:
         n = len(self.links)
         weight, points, normals = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3))
         force = np.zeros(n)
-        for c in self.contact_points():
-            if c[8] > max_distance:
-                continue
-            k = self._slot[c[3]]
-            w = c[9] + 1e-3
-            weight[k] += w
-            points[k] += w * np.asarray(c[6])
-            normals[k] -= w * np.asarray(c[7])  # normal on B points to A: the hand pushes along -n
-            force[k] += c[9]
+        contacts = [c for c in self.contact_points() if c[8] <= max_distance]
+        if contacts:
+            slots = np.array([self._slot[c[3]] for c in contacts])
+            pressure = np.array([c[9] for c in contacts])
+            w = pressure + 1e-3
+            np.add.at(weight, slots, w)
+            np.add.at(force, slots, pressure)
+            np.add.at(points, slots, w[:, None] * np.array([c[6] for c in contacts]))
+            # the normal on B points to A (the hand): the hand pushes the object along -n
+            np.add.at(normals, slots, -w[:, None] * np.array([c[7] for c in contacts]))
         active = weight > 0
         points[active] /= weight[active, None]
         norm = np.linalg.norm(normals, axis=1)
