@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import osqp
+from numba import njit
 import scipy.sparse as sp
 
 _INF = 1e30  # OSQP's infinity
@@ -151,38 +152,27 @@ class ContactForceQP:
         more than ``refresh_angle`` since the last refresh; otherwise only q and the bounds
         change and the solve reuses the factorisation.
         """
-        k, m = self.slots, self.edges
         active = np.asarray(active, dtype=bool)
         normals = np.where(active[:, None], normals, [0.0, 0, 1])
-        if self._needs_refresh(active, points, normals):
+        if self._active is None or _moved(active, points, normals, self._active, self._points,
+                                          self._normals, self.refresh_distance**2,
+                                          np.cos(self.refresh_angle)):
             self._refresh(active, points, normals)
-        q = self._q
-        q[self._w] = -2 * self._w_weights * np.concatenate([target_force, target_torque])
-        bound = np.where(active, _INF, 0.0)
-        self._upper[self._lam_rows] = np.repeat(bound, m)
-        self._lower[self._l_rows], self._upper[self._l_rows] = -bound, bound
+        self._q[self._w] = -2 * self._w_weights * np.concatenate([target_force, target_torque])
         # the extension's solver object: osqp.OSQP's wrappers around these two calls rebuild
         # an info namespace and warn on every solve, costing more than the solve itself
-        self._ext.update_data_vec(q=q, l=self._lower, u=self._upper)
+        self._ext.update_data_vec(q=self._q, l=None, u=None)
         self._ext.solve()
         info = self._ext.info
         solved = info.status_val in (1, 2)  # solved, solved inaccurate
-        x = self._ext.solution.x if solved else np.zeros(self._n)
-        lam = np.clip(x[self._lam].reshape(k, m), 0.0, None)
-        forces = np.einsum("km,kmc->kc", lam, self._gens)
-        torsion = np.where(active, x[self._l], 0.0)
+        forces, torsion = np.zeros((self.slots, 3)), np.zeros(self.slots)
+        if solved:
+            _forces(self._ext.solution.x, self._gens, active, forces, torsion)
         return QPSolution(forces, torsion, bool(solved), int(info.iter))
 
+    #: a patch moving (m) or turning (rad) more than this since the last refresh refreshes A
     refresh_distance = 0.001
     refresh_angle = 0.05
-
-    def _needs_refresh(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray) -> bool:
-        if self._active is None or np.any(active != self._active):
-            return True
-        moved = np.einsum("kc,kc->k", points - self._points, points - self._points)
-        turned = np.einsum("kc,kc->k", normals, self._normals)
-        return bool(np.any(moved[active] > self.refresh_distance**2)
-                    or np.any(turned[active] < np.cos(self.refresh_angle)))
 
     def _refresh(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray) -> None:
         k, m = self.slots, self.edges
@@ -194,6 +184,42 @@ class ContactForceQP:
         self._triplets[: k * m * 6] = -np.concatenate([gens, moments], axis=2).reshape(-1)
         self._triplets[k * m * 6: self._n_wrench] = -normals.reshape(-1)
         self._ext.update_data_mat(P_x=None, P_i=None, A_x=self._triplets[self._order], A_i=None)
+        bound = np.where(active, _INF, 0.0)  # patches out of contact carry nothing
+        self._upper[self._lam_rows] = np.repeat(bound, m)
+        self._lower[self._l_rows], self._upper[self._l_rows] = -bound, bound
+        self._ext.update_data_vec(q=None, l=self._lower, u=self._upper)
         self._gens = gens
         self._active, self._points, self._normals = active.copy(), points.copy(), normals.copy()
         self.refreshes += 1
+
+
+@njit(cache=True)
+def _moved(active, points, normals, last_active, last_points, last_normals, distance2, cos_angle):
+    """True when the active set changed or an active patch moved or turned too far."""
+    for k in range(active.shape[0]):
+        if active[k] != last_active[k]:
+            return True
+        if not active[k]:
+            continue
+        d = 0.0
+        c = 0.0
+        for i in range(3):
+            d += (points[k, i] - last_points[k, i]) ** 2
+            c += normals[k, i] * last_normals[k, i]
+        if d > distance2 or c < cos_angle:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _forces(x, gens, active, forces, torsion):
+    """f_k = B_k lambda_k and l_k from the solution x = [lambda, l, w] (active patches)."""
+    slots, edges = gens.shape[0], gens.shape[1]
+    for k in range(slots):
+        if not active[k]:
+            continue
+        for i in range(edges):
+            lam = max(x[k * edges + i], 0.0)
+            for c in range(3):
+                forces[k, c] += lam * gens[k, i, c]
+        torsion[k] = x[slots * edges + k]

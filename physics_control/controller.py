@@ -20,10 +20,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.linalg.lapack import dposv
+from scipy.spatial.transform import Rotation
 
 from .contact_qp import ContactForceQP, QPSolution
 from .hand_urdf import JOINT_AXES, PRISMATIC, URDF_JOINTS
+from .options import MODES
 
 #: Table III.1 (Kp, Kd) by joint: root, then fingers "1" (root side) to "3" (tip)
 TABLE_III_1: dict[str, tuple[float, float]] = {
@@ -36,8 +39,6 @@ TABLE_III_1: dict[str, tuple[float, float]] = {
     "object_translate": (5.0, 0.5), "object_rotate": (5.0, 0.5),
 }
 _JOINT_RANK = {"tm": 1, "mcp": 1, "pip": 2, "dip": 3, "ip": 3}
-#: the three controllers: the paper's and its two baselines (Sec. III.8.2)
-MODES = ("full", "pd", "pd_gravity")
 
 
 def _table_key(joint: str) -> str:
@@ -101,27 +102,70 @@ def virtual_wrench(ref: ObjectTarget, now: ObjectTarget, mass: float, inertia_wo
 
 
 def grasp_torques(forces: np.ndarray, torsion: np.ndarray, points: np.ndarray,
-                  normals: np.ndarray, origins: np.ndarray, axes: np.ndarray,
-                  chain: np.ndarray) -> np.ndarray:
-    """tau_grasp = sum_k J_k^T [f_k; l_k n_k] (33,).
+                  normals: np.ndarray, link_frames: np.ndarray, chain: np.ndarray) -> np.ndarray:
+    """tau_grasp = sum_k J_k^T [f_k; l_k n_k] (33,), J_k the Jacobian of patch k's COP.
 
     forces, points, normals : (k, 3) world force of the hand on the object, COP, unit normal
-    torsion : (k,) ; origins, axes : (33, 3) world joint origins and unit axes
-    chain   : (k, 33) bool, joint j moves patch k's link
+    torsion     : (k,) torsional torque along n_k
+    link_frames : (33, 7) world position and quaternion (x y z w) of every joint's child link
+                  frame (the joint's frame: its origin, and its axis in JOINT_AXES)
+    chain       : (k, 33) bool, joint j moves patch k's link
     """
-    arm = points[None, :, :] - origins[:, None, :]  # (33, k, 3)
-    moment = _cross(arm, forces[None]) + (torsion[:, None] * normals)[None]
-    revolute = np.einsum("jc,jkc->jk", axes, moment)
-    prismatic = axes @ forces.T  # (33, k)
-    per_patch = np.where(PRISMATIC[:, None], prismatic, revolute)
-    return (per_patch * chain.T).sum(axis=1)
+    out = np.zeros(len(JOINT_AXES))
+    _grasp_torques_kernel(np.ascontiguousarray(forces, dtype=np.float64),
+                          np.ascontiguousarray(torsion, dtype=np.float64),
+                          np.ascontiguousarray(points, dtype=np.float64),
+                          np.ascontiguousarray(normals, dtype=np.float64),
+                          np.ascontiguousarray(link_frames, dtype=np.float64),
+                          np.ascontiguousarray(chain), JOINT_AXES, PRISMATIC, out)
+    return out
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (..., 3) arrays (np.cross costs more for small arrays)."""
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+@njit(cache=True, nogil=True)
+def _grasp_torques_kernel(forces, torsion, points, normals, frames, chain, axes, prismatic, out):
+    for j in range(out.shape[0]):
+        # the joint's world axis: its local axis a rotated by the link frame's quaternion
+        # (a + 2w (v x a) + 2 v x (v x a))
+        qx, qy, qz, qw = frames[j, 3], frames[j, 4], frames[j, 5], frames[j, 6]
+        ax, ay, az = axes[j, 0], axes[j, 1], axes[j, 2]
+        tx, ty, tz = 2 * (qy * az - qz * ay), 2 * (qz * ax - qx * az), 2 * (qx * ay - qy * ax)
+        wx = ax + qw * tx + (qy * tz - qz * ty)
+        wy = ay + qw * ty + (qz * tx - qx * tz)
+        wz = az + qw * tz + (qx * ty - qy * tx)
+        total = 0.0
+        for k in range(forces.shape[0]):
+            if not chain[k, j]:
+                continue
+            fx, fy, fz = forces[k, 0], forces[k, 1], forces[k, 2]
+            if prismatic[j]:
+                total += wx * fx + wy * fy + wz * fz
+                continue
+            rx = points[k, 0] - frames[j, 0]
+            ry = points[k, 1] - frames[j, 1]
+            rz = points[k, 2] - frames[j, 2]
+            mx = ry * fz - rz * fy + torsion[k] * normals[k, 0]
+            my = rz * fx - rx * fz + torsion[k] * normals[k, 1]
+            mz = rx * fy - ry * fx + torsion[k] * normals[k, 2]
+            total += wx * mx + wy * my + wz * mz
+        out[j] = total
+
+
+def grasp_torques_reference(forces: np.ndarray, torsion: np.ndarray, points: np.ndarray,
+                            normals: np.ndarray, link_frames: np.ndarray,
+                            chain: np.ndarray) -> np.ndarray:
+    """:func:`grasp_torques` spelled out with explicit 6 x 33 Jacobians (slow; for tests)."""
+    axes = Rotation.from_quat(link_frames[:, 3:]).apply(JOINT_AXES)
+    tau = np.zeros(len(JOINT_AXES))
+    for k in range(len(forces)):
+        jac = np.zeros((6, len(JOINT_AXES)))
+        for j in np.flatnonzero(chain[k]):
+            if PRISMATIC[j]:
+                jac[:3, j] = axes[j]
+            else:
+                jac[:3, j] = np.cross(axes[j], points[k] - link_frames[j, :3])
+                jac[3:, j] = axes[j]
+        tau += jac.T @ np.concatenate([forces[k], torsion[k] * normals[k]])
+    return tau
 
 
 def quaternion_matrix(q: np.ndarray) -> np.ndarray:
@@ -130,14 +174,6 @@ def quaternion_matrix(q: np.ndarray) -> np.ndarray:
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def joint_frames(positions: np.ndarray, quaternions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World origins (33, 3) and axes (33, 3) of the joints from their child link frames."""
-    v, w = quaternions[:, :3], quaternions[:, 3:]
-    # rotate each axis a by its quaternion: a + 2w (v x a) + 2 v x (v x a)
-    t = 2 * _cross(v, JOINT_AXES)
-    return positions, JOINT_AXES + w * t + _cross(v, t)
 
 
 class GraspController:

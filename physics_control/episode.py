@@ -16,8 +16,7 @@ import numpy as np
 
 from grasp_synthesis.objects import GraspObject
 
-from .controller import (GraspController, ObjectTarget, grasp_torques, joint_frames,
-                         quaternion_matrix)
+from .controller import GraspController, ObjectTarget, grasp_torques, quaternion_matrix
 from .reference import Reference
 from .world import SimWorld
 
@@ -40,7 +39,8 @@ class EpisodeResult:
     """What happened. Poses every ``record_every`` steps from step 0.
 
     object_pose, reference_pose : (m, 7) object frame, world ; steps : (m,) step index
-    stage_ms : mean milliseconds per step of each of :data:`STAGES` ; qp_ms : per QP solve
+    stage_ms : mean milliseconds per step of each of :data:`STAGES` (in the run's clock)
+    qp_ms : mean per QP solve (virtual wrench + update + solve), qp_solves_ms every one
     """
 
     steps: np.ndarray
@@ -49,16 +49,25 @@ class EpisodeResult:
     stage_ms: dict[str, float]
     qp_ms: float
     wall_s: float
+    cpu_s: float
     simulated_s: float
     diverged: str = ""
     dropped: str = ""
     qp_failures: int = 0
     contact_force_n: np.ndarray = field(default_factory=lambda: np.zeros(0))
     hand_q: np.ndarray = field(default_factory=lambda: np.zeros((0, 33)))
+    qp_solves_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    torques: np.ndarray = field(default_factory=lambda: np.zeros((0, 33)))
 
     @property
     def realtime_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
         return self.simulated_s / self.wall_s if self.wall_s > 0 else float("nan")
+
+    @property
+    def cpu_realtime_factor(self) -> float:
+        """Simulated seconds per second of this thread's CPU time (robust to other load)."""
+        return self.simulated_s / self.cpu_s if self.cpu_s > 0 else float("nan")
 
 
 def _target(pose_com: np.ndarray, velocity: np.ndarray, angular: np.ndarray) -> ObjectTarget:
@@ -90,37 +99,43 @@ class Episode:
         self.com_reference = self.world.com_poses(reference.object_pose)
 
     def run(self, events: tuple[Event, ...] = (), steps: int | None = None,
-            record_every: int = 10, on_step: Callable[[int], None] | None = None) -> EpisodeResult:
+            record_every: int = 10, on_step: Callable[[int], None] | None = None,
+            clock: Callable[[], float] = time.perf_counter,
+            keep_torques: bool = False) -> EpisodeResult:
+        """Step through the reference (or its first ``steps``). ``clock`` times the stages
+        (``time.thread_time`` for CPU time, robust to other load); ``on_step(i)`` after each
+        step; ``keep_torques`` records every step's torques (for replaying them)."""
         ref, world, ctl = self.reference, self.world, self.controller
         steps = ref.steps if steps is None else min(steps, ref.steps)
         stage = dict.fromkeys(STAGES, 0.0)
-        qp_time, qp_count, qp_failures = 0.0, 0, 0
+        qp_failures = 0
         recorded, poses, refs, forces, hands = [], [], [], [], []
         reason = dropped = ""
         grasp = ctl.mode == "full"
-        wall0 = time.perf_counter()
+        wall0, cpu0 = time.perf_counter(), time.thread_time()
+        qp_times, torques = [], []
         i = 0
         for i in range(steps):
-            t0 = time.perf_counter()
+            t0 = clock()
             for event in events:
                 event(world, i)
             q, qd = world.hand_state()
-            t1 = time.perf_counter()
+            t1 = clock()
             if i % MASS_MATRIX_EVERY == 0:
                 mass_matrix = world.mass_matrix(q)
             gravity_tau = world.gravity_torques(q)
-            t2 = time.perf_counter()
+            t2 = clock()
             tau = ctl.active(q, qd, ref.q[i], ref.qd[i], mass_matrix)
             if ctl.mode != "pd":
                 tau += gravity_tau
-            t3 = t4 = t5 = time.perf_counter()
+            t3 = t4 = t5 = clock()
             if grasp and i >= ref.grasp_start:
                 patches = world.contact_patches()
                 if patches.active.any():
                     now = world.object_state()
                     rot = quaternion_matrix(now.quaternion)
                     inertia = (rot * world.object_inertia) @ rot.T
-                    t4 = time.perf_counter()
+                    t4 = clock()
                     solution = ctl.contact_forces(
                         patches.active, patches.points - now.position, patches.normals,
                         _target(self.com_reference[i], ref.object_velocity[i],
@@ -128,20 +143,20 @@ class Episode:
                         ObjectTarget(now.position, now.quaternion, now.velocity,
                                      now.angular_velocity),
                         world.object_mass, inertia, world.gravity)
-                    t5 = time.perf_counter()
-                    qp_time += t5 - t4
-                    qp_count += 1
+                    t5 = clock()
+                    qp_times.append(t5 - t4)
                     qp_failures += not solution.solved
-                    origins, axes = joint_frames(*world.link_frames())
                     on = patches.active
                     tau += grasp_torques(solution.forces[on], solution.torsion[on],
-                                         patches.points[on], patches.normals[on], origins, axes,
-                                         self.chain[on])
+                                         patches.points[on], patches.normals[on],
+                                         world.link_frames(), self.chain[on])
                 else:
-                    t4 = t5 = time.perf_counter()
-            t6 = time.perf_counter()
+                    t4 = t5 = clock()
+            t6 = clock()
             world.step(tau)
-            t7 = time.perf_counter()
+            if keep_torques:
+                torques.append(tau)
+            t7 = clock()
             for name, dt in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5,
                                          t7 - t6)):
                 stage[name] += dt
@@ -161,13 +176,14 @@ class Episode:
                     break
             if on_step is not None:
                 on_step(i)
-        wall = time.perf_counter() - wall0
+        wall, cpu = time.perf_counter() - wall0, time.thread_time() - cpu0
         done = i + 1
         return EpisodeResult(
             steps=np.array(recorded), object_pose=np.array(poses), reference_pose=np.array(refs),
             stage_ms={k: 1e3 * v / done for k, v in stage.items()},
-            qp_ms=1e3 * qp_time / qp_count if qp_count else float("nan"),
-            wall_s=wall, simulated_s=done * ref.dt, diverged=reason, dropped=dropped,
+            qp_ms=1e3 * float(np.mean(qp_times)) if qp_times else float("nan"),
+            qp_solves_ms=1e3 * np.array(qp_times), torques=np.array(torques),
+            wall_s=wall, cpu_s=cpu, simulated_s=done * ref.dt, diverged=reason, dropped=dropped,
             qp_failures=qp_failures,
             contact_force_n=np.array(forces), hand_q=np.array(hands))
 

@@ -22,10 +22,10 @@ from grasp_synthesis.plan import FPS, GraspPlan
 
 from .contact_qp import cone_edges
 from .episode import Episode, EpisodeResult, Event
+from .options import TESTS
 from .reference import build_reference
 from .world import GRAVITY, SimWorld
 
-TESTS = ("lift", "hold6", "balls", "pulses", "mass", "friction", "transfer")
 BALL_KG = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5)
 BALL_HEIGHTS_M = (0.3, 0.5)
 PULSE_N = (1.0, 2.0, 4.0, 8.0, 16.0)

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pybullet as p
+from numba import njit
 from scipy.spatial.transform import Rotation
 
 from grasp_synthesis.objects import GraspObject
@@ -187,8 +188,9 @@ class SimWorld:
     # -- hand -------------------------------------------------------------------------------
     def hand_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint positions and velocities (33,) in URDF_JOINTS order."""
-        states = p.getJointStates(self.hand, self.joints, physicsClientId=self.client)
-        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+        states = np.array([s[:2] for s in p.getJointStates(self.hand, self.joints,
+                                                             physicsClientId=self.client)])
+        return states[:, 0].copy(), states[:, 1].copy()
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia M(q) (33, 33)."""
@@ -200,11 +202,11 @@ class SimWorld:
         return np.array(p.calculateInverseDynamics(self.hand, q.tolist(), self._zeros,
                                                    self._zeros, physicsClientId=self.client))
 
-    def link_frames(self) -> tuple[np.ndarray, np.ndarray]:
-        """World positions (33, 3) and quaternions (33, 4) of every joint's child link frame."""
+    def link_frames(self) -> np.ndarray:
+        """(33, 7) world position and quaternion (x y z w) of every joint's child link frame."""
         states = p.getLinkStates(self.hand, self.joints, computeForwardKinematics=1,
                                  physicsClientId=self.client)
-        return np.array([s[4] for s in states]), np.array([s[5] for s in states])
+        return np.array([s[4] + s[5] for s in states])
 
     def chain_mask(self) -> np.ndarray:
         """(links, 33) bool: joint j moves collision link k (k in ``link_bones`` order)."""
@@ -224,23 +226,11 @@ class SimWorld:
     def contact_patches(self, max_distance: float = 0.002) -> "Patches":
         """One patch per hand link touching the object: centre of pressure, inward normal."""
         n = len(self.links)
-        weight, points, normals = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3))
-        force = np.zeros(n)
-        contacts = [c for c in self.contact_points() if c[8] <= max_distance]
-        if contacts:
-            slots = np.array([self._slot[c[3]] for c in contacts])
-            pressure = np.array([c[9] for c in contacts])
-            w = pressure + 1e-3
-            np.add.at(weight, slots, w)
-            np.add.at(force, slots, pressure)
-            np.add.at(points, slots, w[:, None] * np.array([c[6] for c in contacts]))
-            # the normal on B points to A (the hand): the hand pushes the object along -n
-            np.add.at(normals, slots, -w[:, None] * np.array([c[7] for c in contacts]))
-        active = weight > 0
-        points[active] /= weight[active, None]
-        norm = np.linalg.norm(normals, axis=1)
-        active &= norm > 1e-9
-        normals[active] /= norm[active, None]
+        rows = [(self._slot[c[3]], c[9], *c[6], *c[7]) for c in self.contact_points()
+                if c[8] <= max_distance]
+        active, points, normals, force = np.zeros(n, bool), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
+        if rows:
+            _patches(np.array(rows), active, points, normals, force)
         return Patches(active, points, normals, force)
 
     def reset_hand(self, q: np.ndarray) -> None:
@@ -260,3 +250,25 @@ class SimWorld:
     def close(self) -> None:
         if p.isConnected(self.client):
             p.disconnect(self.client)
+
+
+@njit(cache=True)
+def _patches(rows, active, points, normals, force):
+    """Pool contact points (slot, normal force, position on B, normal on B) into patches:
+    pressure-weighted centre and normal (the hand pushes along minus the normal on B)."""
+    weight = np.zeros(active.shape[0])
+    for r in range(rows.shape[0]):
+        k = int(rows[r, 0])
+        w = rows[r, 1] + 1e-3
+        weight[k] += w
+        force[k] += rows[r, 1]
+        for c in range(3):
+            points[k, c] += w * rows[r, 2 + c]
+            normals[k, c] -= w * rows[r, 5 + c]
+    for k in range(active.shape[0]):
+        norm = np.sqrt(normals[k, 0] ** 2 + normals[k, 1] ** 2 + normals[k, 2] ** 2)
+        if weight[k] > 0 and norm > 1e-9:
+            active[k] = True
+            for c in range(3):
+                points[k, c] /= weight[k]
+                normals[k, c] /= norm

@@ -1,0 +1,95 @@
+"""Physics-based grasp control: per-stage cost of a controlled step and the real-time factor.
+
+One lift-and-hold of the 70 mm cube (scripted power grasp, or a synthesized plan) with the full
+controller at 1 kHz: the cost of every stage of a step (joint state, inverse dynamics and mass
+matrix, stable PD, contact patches, the contact-force QP, J^T f, pybullet's step) in this
+thread's CPU time, the QP per solve, and the whole run's real-time factor in wall-clock and CPU
+time. The baseline in the same run replays the recorded torques in a fresh scene: pybullet
+stepping alone, the floor under any controller. Targets: QP <= 0.4 ms per step (the paper's
+figure) and the controlled simulation >= 2x real time (CPU time; wall time is shown too, it
+also counts other load on the shared machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import time
+
+import numpy as np
+
+from handgrasp.bench.report import BenchResult, format_table, latency_summary, verdict
+
+QP_TARGET_MS = 0.4
+REALTIME_TARGET = 2.0
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--object", default="cube:0.07", help="object spec (default cube:0.07)")
+    parser.add_argument("--plan", choices=("fixture", "synthesized"), default="fixture",
+                        help="scripted power grasp (default) or grasp synthesis")
+
+
+def _replay(reference, obj, torques: np.ndarray) -> dict[str, float]:
+    """pybullet alone: the recorded torques stepped in a fresh scene."""
+    from .world import SimWorld
+
+    world = SimWorld(obj, reference.mount, reference.object_pose[0], dt=reference.dt)
+    world.reset_hand(reference.q[0])
+    try:
+        wall0, cpu0 = time.perf_counter(), time.thread_time()
+        for tau in torques:
+            world.step(tau)
+        wall, cpu = time.perf_counter() - wall0, time.thread_time() - cpu0
+    finally:
+        world.close()
+    n = len(torques)
+    return {"step_ms_cpu": 1e3 * cpu / n, "realtime_cpu": n * reference.dt / cpu,
+            "realtime_wall": n * reference.dt / wall}
+
+
+def run(args: argparse.Namespace) -> BenchResult:
+    from .cli import make_plan
+    from .episode import Episode
+    from .evaluation import lift_plan
+    from .reference import build_reference
+
+    plan = make_plan(args.object, "power" if args.plan == "fixture" else "auto", args.plan,
+                     None, None)
+    reference = build_reference(lift_plan(plan))
+    episode = Episode(reference, plan.object, "full")
+    try:
+        result = episode.run(clock=time.thread_time, keep_torques=True)
+        refreshes = episode.controller.qp.refreshes
+    finally:
+        episode.close()
+    baseline = _replay(reference, plan.object, result.torques)
+    qp = latency_summary(list(result.qp_solves_ms))
+    step_ms = sum(result.stage_ms.values())
+    rows = [[name, ms] for name, ms in result.stage_ms.items()] + [["whole step", step_ms]]
+    out = io.StringIO()
+    out.write(f"{args.object}, {args.plan} plan, {reference.steps} steps of 1 ms "
+              f"({len(result.qp_solves_ms)} with the QP, {refreshes} wrench-map refreshes)"
+              f"{'; ' + (result.diverged or result.dropped) if result.diverged or result.dropped else ''}\n")
+    out.write(format_table(["stage (CPU ms per step)", "ms"],
+                           [[n, f"{v:.4f}"] for n, v in rows]) + "\n\n")
+    qp_ok = result.qp_ms <= QP_TARGET_MS
+    rt_ok = result.cpu_realtime_factor >= REALTIME_TARGET
+    out.write(format_table(
+        ["figure", "value", "target", "verdict"],
+        [["QP per solve, mean ms (CPU)", f"{result.qp_ms:.3f}", f"<= {QP_TARGET_MS}", verdict(qp_ok)],
+         ["QP per solve p50 / p90 / p99 ms",
+          f"{qp['p50_ms']:.3f} / {qp['p90_ms']:.3f} / {qp['p99_ms']:.3f}", "", ""],
+         ["controlled simulation, x real time (CPU)", f"{result.cpu_realtime_factor:.2f}",
+          f">= {REALTIME_TARGET}", verdict(rt_ok)],
+         ["controlled simulation, x real time (wall)", f"{result.realtime_factor:.2f}", "", ""],
+         ["baseline: pybullet step alone, ms (CPU)", f"{baseline['step_ms_cpu']:.4f}", "", ""],
+         ["baseline: pybullet alone, x real time (CPU / wall)",
+          f"{baseline['realtime_cpu']:.2f} / {baseline['realtime_wall']:.2f}", "", ""]]))
+    figures = {"object": args.object, "plan": args.plan, "steps": reference.steps,
+               "stage_ms_cpu": result.stage_ms, "step_ms_cpu": step_ms, "qp_ms": result.qp_ms,
+               "qp_solve_ms": qp, "qp_refreshes": refreshes,
+               "realtime_factor_cpu": result.cpu_realtime_factor,
+               "realtime_factor_wall": result.realtime_factor, "baseline_pybullet": baseline,
+               "targets": {"qp_ms": QP_TARGET_MS, "realtime_factor": REALTIME_TARGET}}
+    return BenchResult(out.getvalue().rstrip(), figures, bool(qp_ok and rt_ok))

@@ -1,0 +1,124 @@
+"""``handgrasp eval-grasp``: simulate grasps with a controller and write tables and snapshots.
+
+One object: every requested test (lift, hold6, balls, pulses, mass, friction, transfer) and the
+summary figures. ``--object set`` (or several ``--object``): the lift test for each object, one
+row each. Plans come from grasp synthesis (``--plan synthesized``, the default) or the scripted
+power grasp fixture (``--plan fixture``, a test tool that needs no synthesis).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+#: the synthesis issue's object set (pybullet_data URDFs by relative path)
+OBJECT_SET = ("cube:0.05", "cube:0.07", "cube:0.09", "cube:0.11", "cylinder:0.035:0.1",
+              "pyramid:0.07:0.07", "urdf:duck_vhacd.urdf", "urdf:teddy_vhacd.urdf",
+              "urdf:objects/mug.urdf", "sphere:0.035", "urdf:random_urdfs/000/000.urdf",
+              "urdf:random_urdfs/001/001.urdf", "urdf:random_urdfs/002/002.urdf")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    from .options import MODES, TESTS
+
+    parser = subparsers.add_parser("eval-grasp", help="physics-based grasp control: evaluation",
+                                   description=__doc__,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--object", action="append", metavar="SPEC", required=True,
+                        help="object spec as for handgrasp synthesize (repeatable), or 'set'")
+    parser.add_argument("--grip", default="auto", help="grip mode or 'auto' (default)")
+    parser.add_argument("--plan", choices=("synthesized", "fixture"), default="synthesized",
+                        help="where the kinematic plan comes from (default: synthesized)")
+    parser.add_argument("--mass", type=float, help="object mass, kg")
+    parser.add_argument("--friction", type=float, help="object friction coefficient")
+    parser.add_argument("--controller", choices=MODES, default="full")
+    parser.add_argument("--tests", default="lift,hold6,balls,pulses,mass,friction",
+                        help=f"comma-separated, of {','.join(TESTS)}")
+    parser.add_argument("--json", type=Path, metavar="OUT.json", help="write the report here")
+    parser.add_argument("--markdown", type=Path, metavar="OUT.md",
+                        help="tables in Markdown (default: next to --json)")
+    parser.add_argument("--snapshots", type=Path, metavar="DIR",
+                        help="PNG snapshots with contact-force arrows (one per object)")
+    parser.set_defaults(func=main)
+
+
+def make_plan(spec: str, grip: str, source: str, mass: float | None, friction: float | None):
+    """The grasp plan for one object: ValueError (with the reason) when there is none."""
+    from grasp_synthesis.objects import parse_object_spec
+
+    obj = parse_object_spec(spec, mass=mass, friction=friction)
+    if source == "fixture":
+        from .fixture import power_grasp_plan
+
+        if grip not in ("auto", "power"):
+            raise ValueError(f"the fixture plan is a power grasp only, not {grip!r}")
+        return power_grasp_plan(obj)
+    try:
+        from grasp_synthesis.synthesis import synthesize
+    except ImportError as error:
+        raise ValueError(f"grasp synthesis is not available ({error}); use --plan fixture") from None
+    return synthesize(obj, grip=grip)
+
+
+def main(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from .evaluation import evaluate
+    from .report import markdown_report, markdown_set
+
+    specs = [s for spec in args.object for s in (OBJECT_SET if spec == "set" else [spec])]
+    tests = tuple(t for t in args.tests.split(",") if t)
+    single = len(specs) == 1
+    if args.snapshots is not None:
+        args.snapshots.mkdir(parents=True, exist_ok=True)
+    reports = []
+    bar = tqdm(total=len(specs), desc="eval-grasp", unit="object", disable=single)
+    for spec in specs:
+        start = time.perf_counter()
+        try:
+            plan = make_plan(spec, args.grip, args.plan, args.mass, args.friction)
+            report = evaluate(plan, args.controller, tests if single else ("lift",),
+                              on_world=_snapshot_writer(args.snapshots, spec),
+                              progress=(lambda label: print(f"  {label}", file=sys.stderr))
+                              if single else None)
+        except ValueError as error:  # no plan, bad spec, zero mass, ...
+            report = {"object": spec, "controller": args.controller, "error": str(error)}
+            print(f"eval-grasp: {spec}: {error}", file=sys.stderr)
+        report["wall_s"] = time.perf_counter() - start
+        reports.append(report)
+        bar.update()
+    bar.close()
+    out = reports[0] if single else _set_summary(reports, args.controller)
+    text = markdown_report(out) if single else markdown_set(out)
+    print(text)
+    if args.json is not None:
+        from handgrasp.bench.report import write_json
+
+        write_json(args.json, out)
+    markdown = args.markdown or (args.json.with_suffix(".md") if args.json else None)
+    if markdown is not None:
+        markdown.write_text(text + "\n")
+    return 1 if any("error" in r for r in reports) and single else 0
+
+
+def _set_summary(reports: list[dict], controller: str) -> dict:
+    done = [r for r in reports if "lift_success" in r]
+    ok = sum(bool(r["lift_success"]) for r in done)
+    return {"controller": controller, "objects": reports,
+            "lift_success_rate": ok / len(reports) if reports else None,
+            "lift_success": ok, "attempted": len(reports)}
+
+
+def _snapshot_writer(directory: Path | None, spec: str):
+    if directory is None:
+        return None
+    from .snapshot import render_snapshot
+
+    name = spec.replace(":", "_").replace("/", "_").replace(".", "_")
+
+    def write(world, label: str) -> None:
+        if label == "lift":
+            render_snapshot(world, directory / f"{name}.png", f"{spec} - end of the hold")
+    return write

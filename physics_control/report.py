@@ -1,0 +1,64 @@
+"""Markdown tables of ``handgrasp eval-grasp`` reports (one object's tests, or an object set)."""
+
+from __future__ import annotations
+
+import math
+
+_SUMMARY = ("lift_success", "hold6_success", "hold6_held", "max_ball_kg", "max_pulse_n",
+            "max_mass_factor", "min_friction", "lp_min_friction", "transfer_success",
+            "realtime_factor", "qp_ms", "runs")
+
+
+def _cell(value) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return "-" if math.isnan(value) else f"{value:.3g}"
+    return str(value)
+
+
+def _run_row(name: str, run: dict) -> str:
+    if "reason" in run:
+        return f"| {name} | {run['success']} | - | - | - | {run['reason']} |"
+    return (f"| {name} | {run['success']} | {100 * run['rise_m']:.1f} | "
+            f"{1000 * run['max_position_error_m']:.1f} | {run['max_angle_error_deg']:.1f} | |")
+
+
+def markdown_report(report: dict) -> str:
+    """One object: the summary, then a table per test."""
+    title = (f"## {report.get('object')} - grip {report.get('grip', '-')} - controller "
+             f"{report.get('controller')}")
+    if "error" in report:
+        return f"{title}\n\nNo result: {report['error']}"
+    lines = [title, "", f"mass {report['mass_kg']:g} kg, friction {report['friction']:g}", "",
+             "| figure | value |", "|---|---|"]
+    lines += [f"| {k} | {_cell(report[k])} |" for k in _SUMMARY if k in report]
+    header = ["", "| case | success | rise cm | max pos err mm | max angle err deg | note |",
+              "|---|---|---|---|---|---|"]
+    for test, runs in report["tests"].items():
+        lines += ["", f"### {test}"] + header
+        if "success" in runs:
+            lines.append(_run_row(test, runs))
+        else:
+            lines += [_run_row(name, run) for name, run in runs.items()]
+    return "\n".join(lines)
+
+
+def markdown_set(summary: dict) -> str:
+    """An object set: one row per object (the lift test)."""
+    lines = [f"## Lift and hold, controller {summary['controller']}: "
+             f"{summary['lift_success']} / {summary['attempted']} held", "",
+             "| object | grip | success | rise cm | max pos err mm | max angle err deg | "
+             "LP min friction | note |", "|---|---|---|---|---|---|---|---|"]
+    for r in summary["objects"]:
+        if "error" in r:
+            lines.append(f"| {r['object']} | - | False | - | - | - | - | {r['error']} |")
+            continue
+        run = r["tests"]["lift"]
+        if "reason" in run:
+            lines.append(f"| {r['object']} | {r['grip']} | False | - | - | - | - | {run['reason']} |")
+            continue
+        lines.append(f"| {r['object']} | {r['grip']} | {run['success']} | {100 * run['rise_m']:.1f} | "
+                     f"{1000 * run['max_position_error_m']:.1f} | {run['max_angle_error_deg']:.1f} | "
+                     f"{_cell(run.get('lp_min_friction'))} | |")
+    return "\n".join(lines)
