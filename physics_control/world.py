@@ -233,6 +233,17 @@ class SimWorld:
             _patches(np.array(rows), active, points, normals, force)
         return Patches(active, points, normals, force)
 
+    def contact_forces(self) -> np.ndarray:
+        """(links, 3) world force each hand link exerts on the object now (normal and friction,
+        summed over its contact points)."""
+        out = np.zeros((len(self.links), 3))
+        for c in self.contact_points():
+            # on B (the object): the normal force along -n_B, friction along -dir (pybullet
+            # reports both for A)
+            out[self._slot[c[3]]] -= (c[9] * np.asarray(c[7]) + c[10] * np.asarray(c[11])
+                                      + c[12] * np.asarray(c[13]))
+        return out
+
     def reset_hand(self, q: np.ndarray) -> None:
         for j, value in zip(self.joints, q):
             p.resetJointState(self.hand, j, float(value), 0.0, physicsClientId=self.client)
