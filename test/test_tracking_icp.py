@@ -96,6 +96,7 @@ def test_gauss_newton_step_reduces_the_energy(scene):
 
 
 def test_icp_converges_from_a_perturbed_pose(scene):
+    """From ~5 deg per joint, 4 mm and 2 deg off, the refinement comes back within 4 mm."""
     take, frame, seg = scene[0.0]
     icp = ArticulatedICP(take.hand, take.camera, take.model.faces)
     truth = take.hand.joint_positions(frame.pose)
@@ -105,11 +106,12 @@ def test_icp_converges_from_a_perturbed_pose(scene):
 
     for seed in range(2):
         q0 = _perturbed(frame.pose, 20 + seed)
-        result = icp.refine(q0, seg, iterations=12)
+        # clamped to the joint limits (the truth has its thumb MCP at one), it needs ~16 steps
+        result = icp.refine(q0, seg, iterations=16)
         assert error(q0) > 5.0
         assert error(result.pose) < 4.0
         assert result.tracked and result.depth_error_mm < icp.config.success_threshold_mm
-        assert result.iterations == 12 and set(result.timings_ms) >= {"render", "solve"}
+        assert result.iterations == 16 and set(result.timings_ms) >= {"render", "solve"}
 
 
 def test_depth_error_matches_reference(scene):
@@ -207,3 +209,12 @@ def test_an_iteration_poses_only_the_hand(scene):
         np.testing.assert_array_equal(x, y)
     for x, y in zip(icp.iteration_system(q, hand, seg, q), icp.iteration_system(q, full, seg, q)):
         np.testing.assert_array_equal(x, y)
+
+
+def test_refined_joint_angles_stay_within_their_limits(scene):
+    take, frame, seg = scene[1.0]
+    icp = ArticulatedICP(take.hand, take.camera, take.model.faces)
+    q0 = _perturbed(frame.pose, 7, 2.0)
+    q0[6:] += np.where(np.arange(21) % 2 == 0, -1.0, 1.0)  # every joint far outside a limit
+    pose = icp.refine(q0, seg, iterations=2).pose
+    assert np.all(pose[6:] >= POSE_27.lower[6:]) and np.all(pose[6:] <= POSE_27.upper[6:])

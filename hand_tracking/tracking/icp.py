@@ -11,7 +11,10 @@ Energy (Eq. II.21): ``lambda1 E_data + lambda2 E_smoothness + lambda3 E_joint`` 
   weights 1.0 / 0.2 / 1000.0 leave the data term dominant and the smoothness term a light prior.
 * E_smoothness (Eq. II.24): ``|q - q_ref|^2`` with q_ref the previous pose when the last frame
   was tracked, else the initial (regression) pose.
-* E_joint (Eq. II.25): squared excess of each of the 21 joint angles over its limits.
+* E_joint (Eq. II.25): squared excess of each of the 21 joint angles over its limits; each
+  step's result is also clamped to the limits (the data term, in mm^2 over thousands of
+  points, can outweigh the soft term and bend a finger backwards: a curling finger seen end-on
+  then settles hyperextended).
 * E_silhouette (an addition, weight ``silhouette_weight``; 0 turns it off): a model vertex that
   projects outside the observed hand-and-forearm silhouette is pulled, at its depth, to the
   nearest silhouette pixel (x and y residuals, mm). The data-to-model term alone cannot curl a
@@ -257,7 +260,7 @@ class ArticulatedICP:
 
     def step(self, q: np.ndarray, observation: Segmentation, q_ref: np.ndarray,
              timer: _Timer | None = None) -> np.ndarray:
-        """One Gauss-Newton iteration: the pose after it (27,)."""
+        """One Gauss-Newton iteration: the pose after it (27,), joint angles within their limits."""
         timer = timer or _Timer()
         posed = self.pose_hand(q)
         timer.lap("render")
@@ -265,7 +268,7 @@ class ArticulatedICP:
         timer.lap("correspondences_jacobian")
         delta = self.solve(a, b)
         timer.lap("solve")
-        return q + delta
+        return np.clip(q + delta, *self._limits)
 
     def iteration_system(self, q: np.ndarray, posed: _Posed, observation: Segmentation,
                          q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

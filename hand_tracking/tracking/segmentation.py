@@ -6,8 +6,9 @@ Method, in order:
    dropouts), NaN and Inf are rejected.
 2. **Blobs**: 4-connected components of the valid pixels where neighbours differ by less than
    ``continuity_mm`` (a depth discontinuity separates the hand from the torso behind it and
-   breaks off flying pixels). With a region of interest (the previous hand: a ball around its
-   palm) only pixels inside it take part, so a hand touching the desk is still cut out.
+   breaks off flying pixels). With a wrist hint (the previous pose) only the pixels inside a
+   ball around the previous hand take part, and of the forearm only the ``forearm_keep_m``
+   nearest the wrist, so a hand touching the desk, or an arm resting on it, is still cut out.
 3. **The hand blob**: the component of at least ``min_pixels`` pixels whose mean depth is
    nearest, among those whose 3D extent is hand-and-forearm sized (``max_extent_m``): the desk
    and the torso are larger. Fingers in front of the torso that the thumb or another finger
@@ -20,7 +21,7 @@ Method, in order:
    image border, or else the lower end in the image (the arm comes up from below the camera);
    the wrist lies ``hand_length_m`` (wrist to middle fingertip) back from the far, finger end.
    This is exact for an open hand and keeps a little forearm for a fist.
-5. **Silhouette**: the blob before the cut, with each nearby pixel's nearest blob pixel (a
+5. **Silhouette**: the blob before the cut (with a hint: hand and the kept forearm), with each nearby pixel's nearest blob pixel (a
    Euclidean distance transform), for the tracker's 2D silhouette term.
 6. **Points**: the kept pixels back-projected (metres, optical frame), sub-sampled with a regular
    stride to at most ``max_points``, with unit normals from the depth image (cross product of
@@ -50,6 +51,7 @@ class SegmentationConfig:
     merge_radius_m: float = 0.15
     max_extent_m: float = 0.45
     roi_radius_m: float = 0.17
+    forearm_keep_m: float = 0.04
     hand_length_m: float = 0.18
     max_points: int = 2500
     normal_step: int = 2
@@ -59,7 +61,7 @@ class SegmentationConfig:
         if not 0 <= self.min_depth_mm < self.max_depth_mm:
             raise ValueError("need 0 <= min_depth_mm < max_depth_mm")
         for name in ("continuity_mm", "max_extent_m", "roi_radius_m", "hand_length_m",
-                     "merge_radius_m"):
+                     "merge_radius_m", "forearm_keep_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
         for name in ("min_pixels", "min_part_pixels", "max_points", "normal_step"):
@@ -298,31 +300,38 @@ def _backproject(camera: PinholeCamera, depth_mm: np.ndarray, rows: np.ndarray,
 
 class _Window(NamedTuple):
     """The pixels segmentation looks at: rows [row0, row1), columns [col0, col1), depths in
-    [near_mm, far_mm]."""
+    [near_mm, far_mm], back-projecting within ``radius_m`` of ``centre`` and on the hand side
+    of the plane through ``cut_point`` normal to ``cut_axis`` (metres; a zero axis keeps all)."""
 
     row0: int
     row1: int
     col0: int
     col1: int
-    near_mm: float
-    far_mm: float
+    near_mm: float = 0.0
+    far_mm: float = np.inf
+    centre: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    radius_m: float = np.inf
+    cut_point: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    cut_axis: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @classmethod
     def whole(cls, shape: tuple[int, int]) -> "_Window":
-        return cls(0, shape[0], 0, shape[1], 0.0, np.inf)
+        return cls(0, shape[0], 0, shape[1])
 
 
-_NO_WINDOW = _Window(0, 0, 0, 0, 0.0, 0.0)
+_NO_WINDOW = _Window(0, 0, 0, 0)
 
 
 def _region_of_interest(camera: PinholeCamera, config: SegmentationConfig,
                         hint: WristHint) -> _Window:
-    """The hinted hand's ball: its image-plane bounding box and depth range.
+    """The hinted hand's ball and the forearm kept up to ``forearm_keep_m`` behind the hinted
+    wrist, so an arm resting on the desk does not join the hand to it.
 
     The ball (radius ``roi_radius_m``) is centred half a hand length from the wrist along the
-    axis.
+    axis; the window's box is its image-plane bounding box.
     """
-    centre = np.asarray(hint.position, float) + 0.5 * config.hand_length_m * np.asarray(hint.axis, float)
+    wrist, axis = np.asarray(hint.position, float), np.asarray(hint.axis, float)
+    centre = wrist + 0.5 * config.hand_length_m * axis
     radius = config.roi_radius_m
     if not np.all(np.isfinite(centre)) or centre[2] + radius <= 0:
         return _NO_WINDOW
@@ -333,7 +342,8 @@ def _region_of_interest(camera: PinholeCamera, config: SegmentationConfig,
     r0, r1 = max(int(v - dv), 0), min(int(v + dv) + 1, camera.height)
     if c0 >= c1 or r0 >= r1:
         return _NO_WINDOW
-    return _Window(r0, r1, c0, c1, 1e3 * (centre[2] - radius), 1e3 * (centre[2] + radius))
+    return _Window(r0, r1, c0, c1, 1e3 * (centre[2] - radius), 1e3 * (centre[2] + radius),
+                   tuple(centre), radius, tuple(wrist - config.forearm_keep_m * axis), tuple(axis))
 
 
 def _choose_blob(stats: np.ndarray, config: SegmentationConfig) -> np.ndarray | None:
@@ -379,40 +389,55 @@ def _find(parent, a):
     return a
 
 
-@numba.njit(cache=True, inline="always")
-def _usable(z, near, far):
-    return z > 0 and near <= z <= far
+@numba.njit(cache=True, nogil=True)
+def _usable_kernel(depth, near, far, centre, radius, cut_point, cut_axis, fx, fy, cx, cy, row0,
+                   col0, out):
+    """out (h, w) = the pixels of the window ``depth`` (starting at row0, col0 of the image)
+    that are valid, in [near, far] mm, within ``radius`` of ``centre`` and on the positive side
+    of the cut plane (see ``_Window``)."""
+    h, w = depth.shape
+    r2 = radius * radius
+    for r in range(h):
+        for c in range(w):
+            z = depth[r, c]
+            if not (z > 0 and near <= z <= far):
+                out[r, c] = False
+                continue
+            zm = z * 1e-3
+            x, y = (c + col0 - cx) / fx * zm, (r + row0 - cy) / fy * zm
+            dx, dy, dz = x - centre[0], y - centre[1], zm - centre[2]
+            out[r, c] = (dx * dx + dy * dy + dz * dz <= r2
+                         and (x - cut_point[0]) * cut_axis[0] + (y - cut_point[1]) * cut_axis[1]
+                         + (zm - cut_point[2]) * cut_axis[2] >= 0.0)
 
 
 @numba.njit(cache=True, nogil=True)
-def _label_kernel(image, row0, col0, near, far, continuity, fx, fy, cx, cy, labels, stats):
-    """Union-find labelling of the usable pixels (non-zero, depth in [near, far]) of the window
-    of ``image`` starting at (row0, col0) with the shape of ``labels``, joining 4-neighbours
-    that differ < continuity.
+def _label_kernel(depth, usable, continuity, fx, fy, cx, cy, row0, col0, labels, stats):
+    """Union-find labelling of the ``usable`` pixels of the window ``depth`` (h, w; starting at
+    row0, col0 of the image), joining 4-neighbours that differ < continuity.
 
     Fills labels (h, w) (-1 = not usable) and per label stats: count, the sums of the
     back-projected x, y, z, then their minima and maxima (metres); returns the number of labels.
     """
-    h, w = labels.shape
-    depth = image[row0:row0 + h, col0:col0 + w]
+    h, w = depth.shape
     parent = np.arange(h * w)
     for r in range(h):
         for c in range(w):
-            z = depth[r, c]
-            if not _usable(z, near, far):
+            if not usable[r, c]:
                 continue
+            z = depth[r, c]
             p = r * w + c
-            if c > 0 and _usable(depth[r, c - 1], near, far) and abs(depth[r, c - 1] - z) < continuity:
+            if c > 0 and usable[r, c - 1] and abs(depth[r, c - 1] - z) < continuity:
                 a, b = _find(parent, p), _find(parent, p - 1)
                 parent[max(a, b)] = min(a, b)
-            if r > 0 and _usable(depth[r - 1, c], near, far) and abs(depth[r - 1, c] - z) < continuity:
+            if r > 0 and usable[r - 1, c] and abs(depth[r - 1, c] - z) < continuity:
                 a, b = _find(parent, p), _find(parent, p - w)
                 parent[max(a, b)] = min(a, b)
     n = 0
     for r in range(h):
         for c in range(w):
             z = depth[r, c]
-            if not _usable(z, near, far):
+            if not usable[r, c]:
                 labels[r, c] = -1
                 continue
             p = r * w + c
@@ -447,12 +472,16 @@ def _components(depth_mm: np.ndarray, window: _Window, camera: PinholeCamera,
                 continuity_mm: float) -> tuple[np.ndarray, np.ndarray]:
     """Depth-continuous components of the window: labels (window h, w) int64 (-1 = none) and
     stats (n_labels, 10) (count, sums of x, y, z, then min/max of x, y, z; metres)."""
-    labels = np.empty((window.row1 - window.row0, window.col1 - window.col0), dtype=np.int64)
+    depth = np.ascontiguousarray(depth_mm[window.row0:window.row1, window.col0:window.col1])
+    usable = np.empty(depth.shape, dtype=np.bool_)
+    _usable_kernel(depth, float(window.near_mm), float(window.far_mm),
+                   np.asarray(window.centre, float), float(window.radius_m),
+                   np.asarray(window.cut_point, float), np.asarray(window.cut_axis, float),
+                   camera.fx, camera.fy, camera.cx, camera.cy, window.row0, window.col0, usable)
+    labels = np.empty(depth.shape, dtype=np.int64)
     stats = np.empty((labels.size, 10))
-    n = _label_kernel(depth_mm, window.row0, window.col0, np.float32(window.near_mm),
-                      np.float32(min(window.far_mm, np.finfo(np.float32).max)),
-                      np.float32(continuity_mm), camera.fx, camera.fy, camera.cx, camera.cy,
-                      labels, stats)
+    n = _label_kernel(depth, usable, np.float32(continuity_mm), camera.fx, camera.fy, camera.cx,
+                      camera.cy, window.row0, window.col0, labels, stats)
     return labels, stats[:n]
 
 
