@@ -1,0 +1,80 @@
+"""Controller pieces: Table III.1 gains, stable PD, J^T f, rotation errors, the root mount."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from physics_control.controller import (grasp_torques, grasp_torques_reference, joint_gains,
+                                        rotation_error, stable_pd)
+from physics_control.hand_urdf import URDF_JOINTS
+from physics_control.root import RootMount
+
+
+def test_gains_follow_table_iii_1() -> None:
+    kp, kd = joint_gains()
+    gains = {name: (a, b) for name, a, b in zip(URDF_JOINTS, kp, kd)}
+    assert gains["root_tx"] == (400.0, 50.0) and gains["root_rz"] == (600.0, 50.0)
+    assert gains["thumb_tm_twist"] == (10.0, 0.3) and gains["thumb_mcp_abd"] == (8.0, 0.2)
+    assert gains["thumb_ip_flex"] == (4.0, 0.4) and gains["index_pip_flex"] == (3.0, 0.1)
+    assert gains["middle_mcp_abd"] == (4.0, 0.4) and gains["pinky_dip_flex"] == (2.0, 0.1)
+
+
+def _simulate(inertia: float, kp: float, kd: float, stable: bool, steps: int = 2000) -> float:
+    """A hinge of ``inertia`` driven to 1 rad by PD at 1 ms (semi-implicit Euler)."""
+    q, qd, dt = 0.0, 0.0, 1e-3
+    for _ in range(steps):
+        if stable:
+            tau = stable_pd(np.array([q]), np.array([qd]), np.ones(1), np.zeros(1),
+                            np.array([[inertia]]), np.array([kp]), np.array([kd]), dt)[0]
+        else:
+            tau = kp * (1 - q) - kd * qd
+        qd += dt * tau / inertia
+        q += dt * qd
+        if not np.isfinite(q) or abs(q) > 1e6:
+            return np.inf
+    return abs(q - 1)
+
+
+def test_stable_pd_holds_the_papers_gains_on_a_phalanx() -> None:
+    # a distal phalanx (~7e-7 kg m^2) with Table III.1's index3 gains: explicit PD diverges
+    assert _simulate(7e-7, 2.0, 0.1, stable=False) == np.inf
+    assert _simulate(7e-7, 2.0, 0.1, stable=True) < 1e-3
+
+
+def test_grasp_torques_match_explicit_jacobians() -> None:
+    rng = np.random.default_rng(1)
+    k = 4
+    frames = np.hstack([rng.normal(size=(33, 3)), Rotation.random(33, random_state=2).as_quat()])
+    args = (rng.normal(size=(k, 3)), rng.normal(size=k), rng.normal(size=(k, 3)),
+            rng.normal(size=(k, 3)), frames, rng.random((k, 33)) < 0.5)
+    assert np.allclose(grasp_torques(*args), grasp_torques_reference(*args), atol=1e-12)
+
+
+def test_rotation_error_is_the_relative_rotation_vector() -> None:
+    a, b = Rotation.random(2, random_state=4)
+    expected = (a * b.inv()).as_rotvec()
+    assert np.allclose(rotation_error(a.as_quat(), b.as_quat()), expected, atol=1e-9)
+    assert np.allclose(rotation_error(a.as_quat(), a.as_quat()), 0)
+
+
+def test_root_mount_round_trip() -> None:
+    rng = np.random.default_rng(5)
+    positions = rng.normal(size=(20, 3))
+    rotvecs = (Rotation.from_rotvec([0.3, -1.2, 2.0]) * Rotation.from_rotvec(
+        rng.normal(0, 0.3, (20, 3)))).as_rotvec()
+    mount = RootMount.for_rotvecs(positions, rotvecs)
+    joints = mount.to_joints(positions, rotvecs)
+    assert np.abs(joints[:, 3:]).max() < np.pi / 2  # near the mount: far from gimbal lock
+    back_p, back_r = mount.to_world(joints)
+    assert np.allclose(back_p, positions)
+    assert np.allclose((Rotation.from_rotvec(back_r).inv() * Rotation.from_rotvec(rotvecs))
+                       .magnitude(), 0, atol=1e-9)
+
+
+def test_unknown_controller_is_refused() -> None:
+    from physics_control.controller import GraspController
+
+    with pytest.raises(ValueError, match="controller must be one of"):
+        GraspController("pid", 1e-3, 0.5, 0.05, 16)

@@ -1,0 +1,90 @@
+"""Controlled simulations: gravity compensation, lift and hold, and degenerate input."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from grasp_synthesis.objects import parse_object_spec
+from physics_control.episode import Episode
+from physics_control.evaluation import evaluate, hold_start_step, judge, lift_plan
+from physics_control.fixture import power_grasp_plan
+from physics_control.reference import build_reference, check_joint_names
+from physics_control.world import SimWorld
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return power_grasp_plan(parse_object_spec("cube:0.07"))
+
+
+def _tracking_error(plan, mode: str, steps: int = 300) -> float:
+    reference = build_reference(plan)
+    episode = Episode(reference, plan.object, mode)
+    try:
+        result = episode.run(steps=steps)
+    finally:
+        episode.close()
+    return float(np.abs(result.hand_q[-1] - reference.q[result.steps[-1]]).max())
+
+
+def test_gravity_compensation_removes_the_sag(plan) -> None:
+    # reaching, in the air: PD alone sags under the hand's weight, + h(q) does not
+    sag, compensated = _tracking_error(plan, "pd"), _tracking_error(plan, "pd_gravity")
+    assert sag > 3e-3
+    assert compensated < 0.3 * sag
+
+
+def test_full_controller_lifts_and_holds_the_cube(plan) -> None:
+    report = evaluate(plan, "full", ("lift",))
+    lift = report["tests"]["lift"]
+    assert report["lift_success"], lift
+    assert lift["rise_m"] > 0.08
+    assert 0 < report["lp_min_friction"] < plan.object.friction
+    assert report["qp_ms"] > 0
+
+
+def test_pd_tracking_alone_drops_it(plan) -> None:
+    assert not evaluate(plan, "pd", ("lift",))["lift_success"]
+
+
+def test_a_diverging_simulation_stops_with_a_reason(plan) -> None:
+    lifted = lift_plan(plan)
+    reference = build_reference(lifted)
+    start = hold_start_step(lifted, reference.dt)
+
+    def kick(world, i):
+        if i == start:
+            world.push_object(np.array([0, 0, 5e5]))
+
+    episode = Episode(reference, plan.object, "full")
+    try:
+        result = episode.run(events=(kick,))
+    finally:
+        episode.close()
+    assert result.diverged.startswith("diverged at t = ")
+    assert result.simulated_s < reference.steps * reference.dt
+    assert not judge(result, start)["success"]
+
+
+def test_an_object_without_mass_is_refused(plan) -> None:
+    with pytest.raises(ValueError, match="mass must be positive"):
+        parse_object_spec("cube:0.07", mass=0.0)
+    weightless = dataclasses.replace(plan.object, mass=0.0)
+    reference = build_reference(plan)
+    with pytest.raises(ValueError, match="positive mass"):
+        SimWorld(weightless, reference.mount, reference.object_pose[0])
+
+
+def test_mismatched_joint_names_are_named() -> None:
+    from hand_tracking.model import JOINT_NAMES_33
+
+    names = list(JOINT_NAMES_33)
+    names[10] = "thumb_mcp_yaw"
+    with pytest.raises(ValueError, match="missing \\['thumb_mcp_abd'\\].*unknown \\['thumb_mcp_yaw'\\]"):
+        check_joint_names(names)
+    with pytest.raises(ValueError, match="order differs"):
+        check_joint_names(names[:1] + list(JOINT_NAMES_33[2:]) + list(JOINT_NAMES_33[1:2]))
+    check_joint_names(JOINT_NAMES_33)

@@ -1,0 +1,108 @@
+"""The contact-force QP (Eq. III.23): against a slow reference solve, cones, in-place updates."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from physics_control.contact_qp import ALPHAS, ContactForceQP, cone_edges
+
+MU, LENGTH, SLOTS = 0.6, 0.05, 6
+
+
+def _grip() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Three patches around a 7 cm cube's side faces (two opposing, one at the back)."""
+    active = np.zeros(SLOTS, bool)
+    active[[0, 2, 5]] = True
+    points, normals = np.zeros((SLOTS, 3)), np.tile([0.0, 0, 1], (SLOTS, 1))
+    points[0], normals[0] = [0.035, 0.0, 0.01], [-1, 0, 0]
+    points[2], normals[2] = [-0.035, 0.01, 0.0], [1, 0, 0]
+    points[5], normals[5] = [0.0, -0.035, 0.02], [0, 1, 0]
+    return active, points, normals
+
+
+def _objective(forces, torsion, points, normals, target_f, target_t) -> float:
+    a1, a2, a3, a4 = ALPHAS
+    net_f = forces.sum(0) - target_f
+    net_t = (np.cross(points, forces) + torsion[:, None] * normals).sum(0) - target_t
+    return (a1 * net_f @ net_f + a2 * net_t @ net_t / LENGTH**2 + a3 * (forces**2).sum()
+            + a4 * (torsion**2).sum() / LENGTH**2)
+
+
+def _reference(active, points, normals, target_f, target_t, torsion_radius=0.005):
+    """The same problem by SLSQP over the cone weights of the active patches (slow, plain)."""
+    idx = np.flatnonzero(active)
+    gens = cone_edges(normals[idx], MU, 4)
+    n = len(idx)
+
+    def unpack(x):
+        lam, tors = x[: 4 * n].reshape(n, 4), x[4 * n:]
+        return np.einsum("km,kmc->kc", lam, gens), tors
+
+    def cost(x):
+        f, t = unpack(x)
+        return _objective(f, t, points[idx], normals[idx], target_f, target_t)
+
+    normal_share = 1 / np.sqrt(1 + MU**2)
+    cons = [{"type": "ineq", "fun": lambda x, k=k, s=s: torsion_radius * normal_share
+             * x[4 * k: 4 * k + 4].sum() + s * x[4 * n + k]} for k in range(n) for s in (1, -1)]
+    res = minimize(cost, np.full(5 * n, 0.1), method="SLSQP", constraints=cons,
+                   bounds=[(0, None)] * (4 * n) + [(None, None)] * n,
+                   options={"ftol": 1e-12, "maxiter": 500})
+    return res.fun
+
+
+@pytest.mark.parametrize("target_f,target_t", [((0, 0, 0.98), (0, 0, 0)),
+                                               ((0.3, -0.2, 1.5), (0.004, -0.002, 0.001))])
+def test_matches_a_slow_reference_solve(target_f, target_t) -> None:
+    active, points, normals = _grip()
+    qp = ContactForceQP(SLOTS, MU, LENGTH)
+    solution = qp.solve(active, points, normals, np.array(target_f), np.array(target_t))
+    assert solution.solved
+    ours = _objective(solution.forces, solution.torsion, points, normals, np.array(target_f),
+                      np.array(target_t))
+    reference = _reference(active, points, normals, np.array(target_f), np.array(target_t))
+    assert ours == pytest.approx(reference, rel=2e-2, abs=1e-5)
+
+
+def test_forces_lie_in_the_cones_and_idle_patches_carry_nothing() -> None:
+    active, points, normals = _grip()
+    qp = ContactForceQP(SLOTS, MU, LENGTH)
+    solution = qp.solve(active, points, normals, np.array([0, 0, 2.0]), np.zeros(3))
+    for k in range(SLOTS):
+        f = solution.forces[k]
+        if not active[k]:
+            assert np.allclose(f, 0) and solution.torsion[k] == 0
+            continue
+        normal = f @ normals[k]
+        assert normal >= -1e-9
+        assert np.linalg.norm(f - normal * normals[k]) <= MU * normal + 1e-4
+        assert abs(solution.torsion[k]) <= 0.005 * normal + 1e-4
+    assert solution.forces.sum(0)[2] > 1.5  # most of the requested lift (regularised)
+
+
+def test_updates_in_place_match_a_fresh_solver() -> None:
+    active, points, normals = _grip()
+    warm = ContactForceQP(SLOTS, MU, LENGTH)
+    rng = np.random.default_rng(0)
+    for step in range(30):
+        jitter = points + rng.normal(0, 2e-4, points.shape)  # below the refresh distance
+        target = np.array([0, 0, 1.0 + 0.1 * np.sin(step)])
+        warm_solution = warm.solve(active, jitter, normals, target, np.zeros(3))
+    fresh = ContactForceQP(SLOTS, MU, LENGTH).solve(active, jitter, normals, target, np.zeros(3))
+    assert warm.refreshes < 30
+    assert np.allclose(warm_solution.forces.sum(0), fresh.forces.sum(0), atol=2e-2)
+    moved = points.copy()
+    moved[0] += [0, 0.01, 0]  # past the refresh distance: the wrench map is rebuilt
+    before = warm.refreshes
+    warm.solve(active, moved, normals, target, np.zeros(3))
+    assert warm.refreshes == before + 1
+
+
+def test_cone_edges_are_unit_and_at_the_friction_angle() -> None:
+    normals = np.array([[0, 0, 1.0], [1.0, 0, 0], [0.6, 0.8, 0]])
+    gens = cone_edges(normals, 0.5, 4)
+    assert np.allclose(np.linalg.norm(gens, axis=2), 1)
+    cos = np.einsum("kmc,kc->km", gens, normals)
+    assert np.allclose(cos, 1 / np.sqrt(1 + 0.25))
