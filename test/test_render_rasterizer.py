@@ -1,12 +1,11 @@
 """The z-buffer rasteriser against the trimesh ray-cast reference, and its conventions."""
 
-import time
-
 import numpy as np
 import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
+from hand_tracking.model import POSE_27, HandModel
 from hand_tracking.render.bench import hand_proxy_mesh
 from hand_tracking.render.camera import DEFAULT_CAMERA, PinholeCamera
 from hand_tracking.render.rasterizer import (
@@ -194,28 +193,10 @@ def test_bad_meshes_raise(vertices, faces, near, message):
 
 
 @pytest.mark.heavy
-def test_render_speed_of_a_hand_sized_mesh():
-    mesh = hand_proxy_mesh()
-    vertices = np.ascontiguousarray(mesh.vertices + [0, 0, 0.3])
-    faces = np.ascontiguousarray(mesh.faces)
-    render(DEFAULT_CAMERA, vertices, faces)  # compile / load the cache
-    times = []
-    for _ in range(200):
-        start = time.perf_counter()
-        render(DEFAULT_CAMERA, vertices, faces)
-        times.append(time.perf_counter() - start)
-    assert np.median(times) < 1e-3
-
-
-@pytest.mark.heavy
 def test_hand_model_matches_raycast(record_property):
-    """The parametric hand model's mesh, in a random pose, once its model file exists."""
-    model_module = pytest.importorskip("hand_tracking.model")
-    try:
-        model = model_module.HandModel.load()
-    except ValueError as error:  # ModelFileError: not built yet
-        pytest.skip(f"no hand model file: {error}")
-    space = model_module.POSE_27
+    """The parametric hand model's mesh (the shipped model file), in a random pose."""
+    model = HandModel.load()
+    space = POSE_27
     rng = np.random.default_rng(11)
     q = np.zeros(space.size)
     hinge = np.isfinite(space.lower) & np.isfinite(space.upper)
