@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import threadpoolctl  # installed with scikit-learn
 
 from hand_tracking.synth.depth_camera import SyntheticDepthCamera
 from hand_tracking.evaluation.run import evaluate
@@ -116,7 +117,6 @@ def test_bad_config_raises():
 
 def test_pool_runs_with_single_threaded_blas(tracker):
     """Two candidates refine on the two cores; numpy's BLAS must not add threads of its own."""
-    threadpoolctl = pytest.importorskip("threadpoolctl")
     assert tracker.config.workers > 1 and tracker._pool is not None
     blas = [p["num_threads"] for p in threadpoolctl.threadpool_info() if p.get("user_api") == "blas"]
     assert all(n == 1 for n in blas)
