@@ -1,0 +1,86 @@
+"""The grasp_controller node as a process: it simulates a grasp and publishes it, and refuses a
+trajectory whose joint names don't match with a clear result instead of a simulation."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+import handgrasp.runtime as rt
+from handgrasp.testing import TopicProbe
+from hand_tracking.model import JOINT_NAMES_33
+
+pytestmark = pytest.mark.dds
+
+
+def _controller(*parameters: str) -> subprocess.Popen:
+    args = [sys.executable, "-m", "handgrasp", "run", "grasp_controller", "--ros-args"]
+    for parameter in parameters:
+        args += ["-p", parameter]
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_simulates_the_fixture_grasp_and_publishes_it(probe: TopicProbe) -> None:
+    joints = probe.subscribe("/sim/hand/joint_states", "sensor_msgs/msg/JointState")
+    poses = probe.subscribe("/sim/object/pose", "geometry_msgs/msg/PoseStamped")
+    contacts = probe.subscribe("/sim/contacts", "geometry_msgs/msg/WrenchStamped")
+    markers = probe.subscribe("/sim/contacts/markers", "visualization_msgs/msg/MarkerArray")
+    tf = probe.subscribe("/tf", "tf2_msgs/msg/TFMessage")
+    results = probe.subscribe("/sim/result", "std_msgs/msg/String", rt.LATCHED_QOS)
+    proc = _controller("plan:=fixture", "object:=cube:0.07", "realtime_factor:=1.5",
+                       "exit_when_done:=true")
+    try:
+        probe.spin_until(lambda: len(results) > 0, 120, "the simulation's result")
+        _out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    summary = json.loads(results.messages[-1].data)
+    assert summary["ok"], summary
+    assert summary["rise_m"] > 0.05 and summary["qp_ms"] > 0
+    assert list(joints.messages[-1].name) == list(JOINT_NAMES_33)
+    heights = [m.pose.position.z for m in poses.messages]
+    assert max(heights) - heights[0] > 0.05  # seen rising
+    frames = {m.header.frame_id for m in contacts.messages}
+    assert frames and all(f.startswith("sim_contact_") for f in frames)
+    assert any(m.wrench.force.z > 0 for m in contacts.messages)  # holding it up
+    assert any(len(m.markers) > 1 for m in markers.messages)
+    children = {t.child_frame_id for m in tf.messages for t in m.transforms}
+    assert {"sim_object", "sim_palm", "sim_index_distal"} <= children
+    assert frames <= children
+
+
+def test_mismatched_joint_names_end_in_a_clear_result(probe: TopicProbe) -> None:
+    results = probe.subscribe("/sim/result", "std_msgs/msg/String", rt.LATCHED_QOS)
+    trajectories = probe.publisher("/grasp/trajectory", "trajectory_msgs/msg/JointTrajectory")
+    plans = probe.publisher("/grasp/result", "std_msgs/msg/String")
+    proc = _controller("exit_when_done:=true")
+    try:
+        probe.wait_for_subscribers(trajectories, timeout=60)
+        probe.wait_for_subscribers(plans, timeout=60)
+        Trajectory = rt.get_message("trajectory_msgs/msg/JointTrajectory")
+        Point = rt.get_message("trajectory_msgs/msg/JointTrajectoryPoint")
+        names = [n.replace("index_", "forefinger_") for n in JOINT_NAMES_33]
+        msg = Trajectory(joint_names=names)
+        for k in range(3):
+            point = Point(positions=[0.0] * 33)
+            point.time_from_start.nanosec = k * 8_333_333
+            msg.points.append(point)
+        String = rt.get_message("std_msgs/msg/String")
+        info = {"ok": True, "object": "cube:0.07", "phase_ends": {"reaching": 0, "closing": 1,
+                                                                 "manipulation": 2}}
+        trajectories.publish(msg)
+        plans.publish(String(data=json.dumps(info)))
+        probe.spin_until(lambda: len(results) > 0, 60, "the controller's verdict")
+        _out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    summary = json.loads(results.messages[-1].data)
+    assert not summary["ok"]
+    assert "joint names do not match" in summary["reason"] and "index_mcp_flex" in summary["reason"]
+    assert proc.returncode == 1, err
