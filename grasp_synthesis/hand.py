@@ -21,6 +21,8 @@ from hand_tracking.model.skinning import _skin_vertex
 
 #: pose indices of the palm's position and rotation vector
 PALM_T, PALM_R = slice(0, 3), slice(3, 6)
+#: the bones whose skin makes up the palm (grip contacts named "palm")
+PALM_SKIN = ("index_metacarpal", "middle_metacarpal", "ring_metacarpal", "pinky_metacarpal")
 
 
 @dataclass(frozen=True)
@@ -43,11 +45,11 @@ class HandGeometry:
     upper: np.ndarray
     model: HandModel
 
-    def bone_vertices(self, bone: str, min_weight: float = 0.5) -> np.ndarray:
-        """Ids of the vertices that ``bone`` carries with at least ``min_weight``."""
-        b = BONE_NAMES.index(bone)
-        w = np.where(self.bones == b, self.weights, 0.0).sum(axis=1)
-        return np.flatnonzero(w >= min_weight)
+    def bone_vertices(self, bone: str) -> np.ndarray:
+        """Ids of the vertices ``bone`` carries most. The palm bone carries none: "palm" means
+        the palm's skin, the vertices of the four finger metacarpals."""
+        bones = PALM_SKIN if bone == "palm" else (bone,)
+        return np.flatnonzero(np.isin(self.dominant, [BONE_NAMES.index(b) for b in bones]))
 
     def vertices(self, q: np.ndarray) -> np.ndarray:
         """All posed vertices (n, 3) of the 33-DoF pose q."""

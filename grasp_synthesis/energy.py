@@ -1,0 +1,138 @@
+"""The geometric terms of Eq. III.4 for a whole swarm at once (numba, parallel over particles).
+
+For each particle: the hand poses of a few closing frames (canonical object frame, Sec. III.3.2)
+and a yaw of that frame about the object's vertical axis. The kernel poses the hand's collision
+vertices (the model's own FK and skinning), moves them into the object's field frame and reads
+the signed distance grid:
+
+- E_k (Eq. III.6-7): the mean over frames of pene_i = d [deepest vertex below 0.2 mm] plus the
+  deepest penetration in mm (a slope the stepwise penalty lacks), d = 10; the table (z = 0)
+  counts as an obstacle like the object;
+- E_d (Eq. III.8): sum of |distance| (mm) of the grip's contact points at the last frame;
+- E1, E2 of E_q (Eq. III.9) at the last frame, as :mod:`grasp_synthesis.quality` defines them.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from hand_tracking.model.kinematics import _fk_kernel
+from hand_tracking.model.skinning import _bone_point
+
+from .sdf import trilinear
+
+PENALTY, PENETRATION_TOLERANCE = 10.0, 2e-4
+
+
+class SwarmTerms(NamedTuple):
+    """Per-particle terms (P,) and the contact points' distances (P, n_contacts) in metres."""
+
+    collision: np.ndarray
+    contact: np.ndarray
+    centroid: np.ndarray
+    cones: np.ndarray
+    distances: np.ndarray
+
+
+@njit(cache=True, inline="always")
+def _skinned(local, bones, weights, rot, trans, i):
+    x = y = z = 0.0
+    for m in range(local.shape[1]):
+        w = weights[i, m]
+        if w == 0.0:
+            continue
+        px, py, pz = _bone_point(local, i, m, bones[i, m], rot, trans)
+        x += w * px
+        y += w * py
+        z += w * pz
+    return x, y, z
+
+
+@njit(cache=True, parallel=True)
+def _swarm_kernel(poses, yaws, com, table_z, values, origin, inv_h, parents, rest_rot, rest_off,
+                  kinds, axes, bone_dofs, local, bones, weights, collision_ids, contact_ids,
+                  pair_a, pair_b, out, distances):
+    n_particles, n_frames = poses.shape[0], poses.shape[1]
+    n_bones, n_dof = parents.shape[0], poses.shape[2]
+    n_contacts = contact_ids.shape[0]
+    for p in prange(n_particles):
+        rot, trans = np.empty((n_bones, 3, 3)), np.empty((n_bones, 3))
+        w_axes, w_orig = np.empty((n_dof, 3)), np.empty((n_dof, 3))
+        c, s = np.cos(yaws[p]), np.sin(yaws[p])
+        collision = 0.0
+        for f in range(n_frames):
+            _fk_kernel(poses[p, f], parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot,
+                       trans, w_axes, w_orig)
+            deepest = 0.0
+            for k in range(collision_ids.shape[0]):
+                x, y, z = _skinned(local, bones, weights, rot, trans, collision_ids[k])
+                depth = -(z - table_z)
+                d, _, _, _ = trilinear(values, origin, inv_h, c * x - s * y + com[0],
+                                       s * x + c * y + com[1], z + com[2])
+                depth = max(depth, -d)
+                deepest = max(deepest, depth)
+            collision += (PENALTY if deepest > PENETRATION_TOLERANCE else 0.0) + 1000.0 * deepest
+        out[p, 0] = collision / n_frames
+        # contact terms at the last frame (the FK above left it in rot, trans)
+        sx, sy, sz = np.empty(n_contacts), np.empty(n_contacts), np.empty(n_contacts)
+        nx, ny, nz = np.empty(n_contacts), np.empty(n_contacts), np.empty(n_contacts)
+        cx = cy = cz = 0.0
+        contact = 0.0
+        for k in range(n_contacts):
+            x, y, z = _skinned(local, bones, weights, rot, trans, contact_ids[k])
+            cx += x
+            cy += y
+            cz += z
+            wx, wy, wz = c * x - s * y + com[0], s * x + c * y + com[1], z + com[2]
+            d, gx, gy, gz = trilinear(values, origin, inv_h, wx, wy, wz)
+            g = max(np.sqrt(gx * gx + gy * gy + gz * gz), 1e-9)
+            nx[k], ny[k], nz[k] = gx / g, gy / g, gz / g
+            sx[k], sy[k], sz[k] = wx - d * nx[k], wy - d * ny[k], wz - d * nz[k]
+            distances[p, k] = d
+            contact += 1000.0 * abs(d)
+        out[p, 1] = contact
+        out[p, 2] = 1000.0 * np.sqrt(cx * cx + cy * cy + cz * cz) / n_contacts
+        cones = 0.0
+        for m in range(pair_a.shape[0]):
+            a, b = pair_a[m], pair_b[m]
+            lx, ly, lz = sx[b] - sx[a], sy[b] - sy[a], sz[b] - sz[a]
+            length = np.sqrt(lx * lx + ly * ly + lz * lz)
+            if length < 1e-9:
+                cones += np.pi
+                continue
+            lx, ly, lz = lx / length, ly / length, lz / length
+            ca = -(nx[a] * lx + ny[a] * ly + nz[a] * lz)
+            cb = nx[b] * lx + ny[b] * ly + nz[b] * lz
+            cones += np.arccos(min(1.0, max(-1.0, ca))) + np.arccos(min(1.0, max(-1.0, cb)))
+        out[p, 3] = cones
+
+
+def swarm_terms(poses: np.ndarray, yaws: np.ndarray, com: np.ndarray, table_z: float, field,
+                hand, collision_ids: np.ndarray, contact_ids: np.ndarray,
+                pairs: list[tuple[int, int]]) -> SwarmTerms:
+    """E_k, E_d, E1, E2 of every particle.
+
+    poses : (P, F, 33) closing frames in the canonical frame (the last one is the grasp)
+    yaws  : (P,) rotation of the canonical frame about z in the object frame
+    com   : (3,) centre of mass (the canonical origin) in the object frame; table_z : the table
+            height in the canonical frame
+    """
+    poses = np.ascontiguousarray(poses, dtype=float)
+    out = np.empty((len(poses), 4))
+    distances = np.empty((len(poses), len(contact_ids)))
+    pair_a = np.array([a for a, _ in pairs], dtype=np.int64)
+    pair_b = np.array([b for _, b in pairs], dtype=np.int64)
+    _swarm_kernel(poses, np.asarray(yaws, dtype=float), np.asarray(com, dtype=float),
+                  float(table_z), field.values, field.origin, 1.0 / field.spacing, *hand.chain,
+                  hand.local, hand.bones, hand.weights, np.asarray(collision_ids, dtype=np.int64),
+                  np.asarray(contact_ids, dtype=np.int64), pair_a, pair_b, out, distances)
+    return SwarmTerms(out[:, 0], out[:, 1], out[:, 2], out[:, 3], distances)
+
+
+def set_threads(n: int) -> None:
+    """Threads the swarm kernel may use (the machine is shared)."""
+    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))

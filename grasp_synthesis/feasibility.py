@@ -1,0 +1,70 @@
+"""Dynamic feasibility test of a grasp (Sec. III.4.1.3, Eq. III.10-III.16): one linear program.
+
+Each contact patch is modelled by :data:`PATCH_POINTS` points on a small circle in the tangent
+plane (the paper's 4, approximating the torques a soft finger pad can resist); each point's
+force is f = B lambda, lambda >= 0, with B's four columns the edges -n + mu t_k of a friction
+pyramid inscribed in the Coulomb cone (so the normal force is f_perp = sum lambda and the
+tangential part is orthogonal to n, Eq. III.13-III.15). The forces must balance gravity and
+its torque about the centre of mass (Eq. III.11-III.12) while the sum of normal forces is
+minimised (Eq. III.10). The hand's strength is finite (the paper's joint torque limits): each
+patch pushes with at most :data:`MAX_PATCH_FORCE` newtons, so heavy objects are infeasible.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from scipy.optimize import linprog
+
+GRAVITY = 9.81
+PATCH_POINTS, PATCH_RADIUS, PYRAMID_EDGES = 4, 0.003, 4
+MAX_PATCH_FORCE = 15.0
+
+
+class Feasibility(NamedTuple):
+    feasible: bool
+    normal_forces: np.ndarray  # (n_contacts,) N, zeros when infeasible
+    total_normal_force: float
+    message: str
+
+
+def _tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    helper = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
+    t1 = np.cross(n, helper)
+    t1 /= np.linalg.norm(t1)
+    return t1, np.cross(n, t1)
+
+
+def feasibility(points: np.ndarray, normals: np.ndarray, center_of_mass: np.ndarray,
+                mass: float, friction: float, max_force: float = MAX_PATCH_FORCE) -> Feasibility:
+    """Can contacts at points (k, 3) with outward object normals (k, 3) hold the object still?
+
+    All in the object frame with z up (gravity along -z)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    normals = np.asarray(normals, dtype=float).reshape(-1, 3)
+    k = len(points)
+    if k == 0:
+        return Feasibility(False, np.zeros(0), 0.0, "no contacts")
+    columns, owners = [], []
+    for c in range(k):
+        n = normals[c] / np.linalg.norm(normals[c])
+        t1, t2 = _tangents(n)
+        edges = [-n + friction * (np.cos(a) * t1 + np.sin(a) * t2)
+                 for a in np.arange(PYRAMID_EDGES) * 2 * np.pi / PYRAMID_EDGES]
+        for a in np.arange(PATCH_POINTS) * 2 * np.pi / PATCH_POINTS + np.pi / PATCH_POINTS:
+            p = points[c] + PATCH_RADIUS * (np.cos(a) * t1 + np.sin(a) * t2)
+            r = p - center_of_mass
+            for e in edges:
+                columns.append(np.concatenate([e, np.cross(r, e)]))
+                owners.append(c)
+    a_eq = np.array(columns).T                        # (6, n_vars): force and torque rows
+    b_eq = np.array([0, 0, mass * GRAVITY, 0, 0, 0])  # the contacts carry the weight
+    owners = np.array(owners)
+    a_ub = np.array([(owners == c).astype(float) for c in range(k)])
+    result = linprog(np.ones(len(owners)), A_ub=a_ub, b_ub=np.full(k, max_force), A_eq=a_eq,
+                     b_eq=b_eq, bounds=(0, None), method="highs")
+    if result.status != 0:
+        return Feasibility(False, np.zeros(k), 0.0, result.message)
+    forces = a_ub @ result.x
+    return Feasibility(True, forces, float(forces.sum()), "feasible")

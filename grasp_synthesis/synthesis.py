@@ -1,0 +1,332 @@
+"""Kinematic grasp synthesis (Sec. III.4): closing first, then reaching, then manipulation.
+
+Closing (III.4.1): particle swarm optimisation of Eq. III.4 over (alpha, gamma) of the grip's
+deformable model plus the yaw of the object frame about its vertical axis (the frame of Sec.
+III.3.2 is fixed by the approach direction, which a new object leaves free), started from
+samples of the GMM prior; the particles of the last generation, best first, are tested by the
+LP of Eq. III.10-16, refined by IK onto the surface and checked with exact distances; the first
+that passes is the grasp. Reaching (III.4.2) and manipulation (III.4.3): the nearest database
+example, edited by Laplacian motion editing (Eq. III.17) to meet the boundary poses; the hand
+rides with the object during manipulation.
+
+Frames: the object frame of :mod:`objects` (base centre, z up); the canonical frame = that
+frame moved to the centre of mass and turned by the particle's yaw; the world frame places the
+object frame at ``object_pose`` (upright: a rotation about z only).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from hand_tracking.model import BONE_NAMES
+
+from .database.format import load_database
+from .editing import laplacian_edit, nearest_example
+from .energy import swarm_terms
+from .feasibility import feasibility
+from .grips import GRIPS, antagonist_indices
+from .hand import HandGeometry, hand_geometry, palm_transform, transform_poses, with_palm
+from .ik import refine_grasp
+from .motion_model import TRANSLATION_SCALE, ClosingModel, load_models
+from .objects import GraspObject
+from .plan import FPS, Contact, GraspPlan, GraspSynthesisError
+from .pso import minimize
+from .sdf import SignedDistanceField, exact_signed_distance, unsigned_distance
+
+#: acceptance of a grasp (mm): deepest penetration, farthest contact point
+MAX_PENETRATION_MM, MAX_CONTACT_MM = 1.0, 2.0
+#: the widest object the mean hand can span, its smallest horizontal or vertical extent (m)
+MAX_GRASP_WIDTH = 0.14
+#: canonical fractions of the closing phase checked for collision (the last is the grasp)
+CLOSING_FRACTIONS = np.array([0.5, 0.7, 0.85, 1.0])
+SWARM, GENERATIONS, CANDIDATES, AUTO_GRIPS = 32, 24, 6, 3
+_LIFT = 0.10
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Eq. III.4 and Eq. III.9 weights; the paper's values by default (zero one to ablate)."""
+
+    prior: float = 0.06
+    control: float = 0.9
+    collision: float = 1.0
+    contact: float = 0.4
+    quality: float = 2.0
+    e1: float = 0.06
+    e2: float = 4.0
+
+
+def _matrix(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    out = np.eye(4)
+    out[:3, :3], out[:3, 3] = rotation, translation
+    return out
+
+
+def _yaw_frame(obj: GraspObject, yaw: float) -> np.ndarray:
+    """The canonical frame (centre of mass, turned by yaw) in the object frame."""
+    return _matrix(Rotation.from_rotvec([0, 0, yaw]).as_matrix(), obj.center_of_mass)
+
+
+@dataclass
+class _Attempt:
+    q: np.ndarray            # grasp pose, object frame
+    yaw: float
+    alpha: np.ndarray
+    gamma: np.ndarray
+    penetration_mm: float
+    contact_mm: float
+    lp: bool
+    contacts: tuple[Contact, ...]
+    energy: float
+    reason: str
+
+
+class Synthesizer:
+    """The database, the closing models and the hand, loaded once; a field per object."""
+
+    def __init__(self, database=None, models=None):
+        self.db = load_database(database)
+        self.models: dict[str, ClosingModel] = load_models(models)
+        self.hand: HandGeometry = hand_geometry()
+        n = self.hand.local.shape[0]
+        tips = np.concatenate([self.hand.bone_vertices(f"{f}_distal")
+                               for f in ("thumb", "index", "middle", "ring", "pinky")])
+        self.collision_ids = np.union1d(np.arange(0, n, 8), tips[::2])
+        self._fields: dict[str, tuple[SignedDistanceField, float]] = {}
+        self._examples = self._index_examples()
+
+    # -- database examples for reaching and manipulation ---------------------------------------
+    def _index_examples(self) -> dict[str, list]:
+        db, out = self.db, {"reaching": [], "manipulation": []}
+        for s in range(len(db["start"])):
+            start, ends = db["start"][s], db["phase_ends"][s]
+            q = db["q"][start:start + db["length"][s]].astype(float)
+            poses = db["object_poses"][start:start + db["length"][s]].astype(float)
+            out["reaching"].append((str(db["grip"][s]), q[:ends[0] + 1]))
+            out["manipulation"].append((str(db["grip"][s]), poses[ends[1] + 1:, :3]))
+        return out
+
+    def field(self, obj: GraspObject) -> tuple[SignedDistanceField, float]:
+        """The object's signed distance grid (built once per spec) and its build time (ms)."""
+        if obj.spec not in self._fields:
+            started = time.perf_counter()
+            self._fields[obj.spec] = (SignedDistanceField.from_mesh(obj.mesh),
+                                      1000 * (time.perf_counter() - started))
+        return self._fields[obj.spec]
+
+    # -- closing -------------------------------------------------------------------------------
+    def _objective(self, obj, field, model, weights, yaw0):
+        grip = GRIPS[model.grip]
+        pairs = antagonist_indices(grip)
+        m, k = model.n_alpha, model.n_gamma
+        table_z = -obj.center_of_mass[2]
+
+        def energy(x: np.ndarray, detail: bool = False):
+            poses = model.final_poses(x[:, :m], CLOSING_FRACTIONS)
+            terms = swarm_terms(poses, x[:, -1], obj.center_of_mass, table_z, field, self.hand,
+                                self.collision_ids, model.contact_vertices, pairs)
+            prior = model.neg_log_prior(x[:, :m + k])
+            control = np.angle(np.exp(1j * (x[:, -1] - yaw0))) ** 2
+            total = (weights.prior * prior + weights.control * control
+                     + weights.collision * terms.collision + weights.contact * terms.contact
+                     + weights.quality * (weights.e1 * terms.centroid + weights.e2 * terms.cones))
+            return (total, terms) if detail else total
+        return energy
+
+    def _check(self, obj, field, model, q_obj) -> tuple[float, float, bool, tuple[Contact, ...], str]:
+        """Exact penetration (mm), farthest contact (mm), LP result, contacts, reason."""
+        vertices = self.hand.vertices(q_obj)
+        near = np.flatnonzero(field(vertices) < 0.005)
+        signed = exact_signed_distance(obj.mesh, vertices[near]) if len(near) else np.zeros(1)
+        penetration = max(0.0, -float(signed.min()), -float(vertices[:, 2].min())) * 1000
+        ids = model.contact_vertices
+        distance, surface = unsigned_distance(obj.mesh, vertices[ids])
+        normals = field.with_gradient(surface)[:, 1:]
+        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+        transforms = self.hand.model.bone_transforms(None, None, q_obj)
+        contacts = []
+        for v, s in zip(ids, surface):
+            bone = int(self.hand.dominant[v])
+            local = np.linalg.solve(transforms[bone], np.append(vertices[v], 1.0))[:3]
+            contacts.append(Contact(BONE_NAMES[bone], local, s))
+        lp = feasibility(surface, normals, obj.center_of_mass, obj.mass, obj.friction)
+        reason = ("" if penetration <= MAX_PENETRATION_MM and distance.max() * 1000 <= MAX_CONTACT_MM
+                  and lp.feasible else
+                  f"penetration {penetration:.2f} mm, farthest contact {distance.max() * 1000:.2f} mm, "
+                  f"LP {'feasible' if lp.feasible else 'infeasible'}")
+        return penetration, float(distance.max() * 1000), lp.feasible, tuple(contacts), reason
+
+    def close(self, obj: GraspObject, grip: str, weights: Weights = Weights(), seed: int = 0,
+              yaw0: float = 0.0, refine: bool = True) -> _Attempt:
+        """The best acceptable grasp of one grip, or the best failure (``reason`` non-empty)."""
+        model = self.models[grip]
+        field, _ = self.field(obj)
+        rng = np.random.default_rng(seed)
+        m, k = model.n_alpha, model.n_gamma
+        energy = self._objective(obj, field, model, weights, yaw0)
+        initial = np.hstack([model.sample(rng, SWARM), yaw0 + rng.normal(0, 0.6, (SWARM, 1))])
+        lower = np.concatenate([np.full(m + k, -3.0), [yaw0 - np.pi]])
+        upper = np.concatenate([np.full(m + k, 3.0), [yaw0 + np.pi]])
+        swarm = minimize(energy, initial, lower, upper, GENERATIONS, rng)
+        order = np.argsort(swarm.energies)
+        best = None
+        for rank in order[:CANDIDATES]:
+            x = swarm.positions[rank]
+            alpha, gamma, yaw = x[:m], x[m:m + k], float(x[-1])
+            grasp = model.final_poses(alpha[None], np.array([1.0]))[0, 0]
+            q_obj = with_palm(grasp, _yaw_frame(obj, yaw) @ palm_transform(grasp))
+            if refine:
+                q_obj = refine_grasp(self.hand, q_obj, model.contact_vertices, field,
+                                     exact=lambda p: exact_signed_distance(obj.mesh, p))
+            pen, contact, lp, contacts, reason = self._check(obj, field, model, q_obj)
+            attempt = _Attempt(q_obj, yaw, alpha, gamma, pen, contact, lp, contacts,
+                               float(swarm.energies[rank]), reason)
+            if not reason:
+                return attempt
+            if best is None or (pen + contact) < (best.penetration_mm + best.contact_mm):
+                best = attempt
+        return best
+
+    # -- whole motion --------------------------------------------------------------------------
+    def rank_grips(self, obj: GraspObject) -> list[str]:
+        """Grips ordered by how closely their database objects match this one's size."""
+        size = np.sort(obj.extents)
+        scores = {}
+        for grip in self.models:
+            specs = set(self.db["object"][self.db["grip"] == grip])
+            sizes = [np.sort(_database_extents(s)) for s in specs]
+            scores[grip] = min(np.sum(np.log(size / s) ** 2) for s in sizes) - 0.01 * len(specs)
+        return sorted(scores, key=scores.get)
+
+    def synthesize(self, obj: GraspObject, grip: str = "auto", target=None, seed: int = 0,
+                   object_pose=None, weights: Weights = Weights(), refine: bool = True) -> GraspPlan:
+        """The whole motion for ``obj`` (see the module docstring); GraspSynthesisError if none."""
+        world_obj = _object_matrix(object_pose)
+        if grip != "auto" and grip not in GRIPS:
+            raise GraspSynthesisError(f"unknown grip mode {grip!r}; known: auto, {', '.join(GRIPS)}")
+        if grip != "auto" and grip not in self.models:
+            raise GraspSynthesisError(f"grip {grip!r} has no closing model (too few database sequences)")
+        width = float(min(obj.extents))
+        if width > MAX_GRASP_WIDTH:
+            raise GraspSynthesisError(
+                f"object too large for the hand: its smallest extent {width * 1000:.0f} mm exceeds "
+                f"the hand's span {MAX_GRASP_WIDTH * 1000:.0f} mm")
+        _, sdf_ms = self.field(obj)
+        started = time.perf_counter()
+        grips = self.rank_grips(obj)[:AUTO_GRIPS] if grip == "auto" else [grip]
+        attempts = {g: self.close(obj, g, weights, seed, refine=refine) for g in grips}
+        good = {g: a for g, a in attempts.items() if not a.reason}
+        closing_ms = 1000 * (time.perf_counter() - started)
+        if not good:
+            detail = "; ".join(f"{g}: {a.reason}" for g, a in attempts.items())
+            heavy = all(a.penetration_mm <= MAX_PENETRATION_MM and a.contact_mm <= MAX_CONTACT_MM
+                        for a in attempts.values())
+            lead = (f"no grasp can hold {obj.mass:g} kg at friction {obj.friction:g} (LP of "
+                    "Eq. III.10-16 infeasible: too heavy or too slippery)" if heavy
+                    else "no collision-free grasp in contact was found")
+            raise GraspSynthesisError(f"{lead}; best candidates: {detail}")
+        grip = min(good, key=lambda g: good[g].energy)
+        attempt = good[grip]
+        return self._assemble(obj, grip, attempt, world_obj, target, closing_ms, sdf_ms)
+
+    def _assemble(self, obj, grip, attempt, world_obj, target, closing_ms, sdf_ms) -> GraspPlan:
+        model = self.models[grip]
+        canon = _yaw_frame(obj, attempt.yaw)
+        to_canon = np.linalg.inv(canon)
+        # closing: the model's motion, with the IK correction of the grasp faded in
+        closing = model.motion(attempt.alpha, attempt.gamma)
+        closing = transform_poses(closing, canon)
+        delta = attempt.q - closing[-1]
+        ramp = _smoothstep(np.linspace(0, 1, len(closing)))[:, None]
+        closing = closing + ramp * delta
+        closing_canon = transform_poses(closing, to_canon)
+        started = time.perf_counter()
+        reaching_canon = self.reach(grip, closing_canon)
+        reaching_ms = 1000 * (time.perf_counter() - started)
+        started = time.perf_counter()
+        rest = world_obj[:3, 3]
+        goal = rest + np.array([0, 0, _LIFT]) if target is None else np.asarray(target, dtype=float)
+        world_canon = world_obj @ canon
+        displacement = world_canon[:3, :3].T @ (goal - rest)
+        path = self.carry(grip, displacement)
+        manipulation_canon = np.repeat(closing_canon[-1:], len(path), axis=0)
+        manipulation_canon[:, :3] += path
+        manipulation_ms = 1000 * (time.perf_counter() - started)
+        q_canon = np.vstack([reaching_canon, closing_canon, manipulation_canon])
+        hand_q = transform_poses(q_canon, world_canon)
+        n_r, n_c = len(reaching_canon), len(closing_canon)
+        object_poses = np.tile(np.concatenate([rest, Rotation.from_matrix(world_obj[:3, :3]).as_quat()]),
+                               (len(q_canon), 1))
+        object_poses[n_r + n_c:, :3] += path @ world_canon[:3, :3].T
+        return GraspPlan(
+            grip=grip, object=obj, times=np.arange(len(q_canon)) / FPS, hand_q=hand_q,
+            object_poses=object_poses,
+            phase_ends={"reaching": n_r - 1, "closing": n_r + n_c - 1, "manipulation": len(q_canon) - 1},
+            contacts=attempt.contacts, lp_feasible=attempt.lp,
+            max_penetration_mm=attempt.penetration_mm, max_contact_distance_mm=attempt.contact_mm,
+            timings_ms={"closing": closing_ms, "reaching": reaching_ms,
+                        "manipulation": manipulation_ms, "sdf": sdf_ms})
+
+    def reach(self, grip: str, closing_canon: np.ndarray, start: np.ndarray | None = None) -> np.ndarray:
+        """Reaching poses (canonical frame) ending at the closing's first pose (Eq. III.17)."""
+        examples = [q for g, q in self._examples["reaching"] if g == grip] or \
+            [q for _, q in self._examples["reaching"]]
+        scale = np.r_[np.full(3, TRANSLATION_SCALE), np.ones(30)]
+        ends = np.array([q[-1] * scale for q in examples])
+        query = closing_canon[0] * scale
+        if start is not None:
+            ends = np.hstack([ends, np.array([q[0] * scale for q in examples])])
+            query = np.concatenate([query, start * scale])
+        example = examples[nearest_example(ends, query)]
+        first = example[0] if start is None else start
+        edited = laplacian_edit(example, first, closing_canon[0], closing_canon[1])
+        return edited[:-1]  # its last frame is the closing's first
+
+    def carry(self, grip: str, displacement: np.ndarray) -> np.ndarray:
+        """Object displacements (N, 3) from rest to ``displacement`` (canonical axes)."""
+        examples = [p for g, p in self._examples["manipulation"] if g == grip] or \
+            [p for _, p in self._examples["manipulation"]]
+        example = examples[nearest_example(np.array([p[-1] for p in examples]), displacement)]
+        example = np.vstack([np.zeros((1, 3)), example])
+        return laplacian_edit(example, np.zeros(3), displacement)[1:]
+
+
+def _smoothstep(s: np.ndarray) -> np.ndarray:
+    return s * s * (3 - 2 * s)
+
+
+def _object_matrix(pose) -> np.ndarray:
+    """4x4 of an upright object pose (x, y, z, qx, qy, qz, qw); identity when None."""
+    if pose is None:
+        return np.eye(4)
+    pose = np.asarray(pose, dtype=float)
+    if pose.shape != (7,) or not np.all(np.isfinite(pose)) or np.linalg.norm(pose[3:]) < 1e-9:
+        raise GraspSynthesisError("object pose must be 7 finite numbers: x y z qx qy qz qw")
+    rot = Rotation.from_quat(pose[3:]).as_matrix()
+    if rot[2, 2] < np.cos(np.radians(2.0)):
+        raise GraspSynthesisError("the object must stand upright on the table (rotate about z only)")
+    return _matrix(rot, pose[:3])
+
+
+@lru_cache(maxsize=16)
+def _database_extents(spec: str) -> np.ndarray:
+    from .database.build import database_object
+
+    return database_object(spec).extents
+
+
+@lru_cache(maxsize=1)
+def default_synthesizer() -> Synthesizer:
+    """The synthesizer of the shipped database and models (loaded on first use)."""
+    return Synthesizer()
+
+
+def synthesize(obj: GraspObject, grip: str = "auto", target=None, seed: int = 0,
+               object_pose=None) -> GraspPlan:
+    """Synthesise the reach-close-manipulate motion of ``obj`` (see :class:`Synthesizer`)."""
+    return default_synthesizer().synthesize(obj, grip, target, seed, object_pose)
