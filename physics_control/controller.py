@@ -27,6 +27,7 @@ from scipy.spatial.transform import Rotation
 from .contact_qp import ContactForceQP, QPSolution
 from .hand_urdf import JOINT_AXES, PRISMATIC, URDF_JOINTS
 from .options import MODES
+from .rotations import rotation_error
 
 #: Table III.1 (Kp, Kd) by joint: root, then fingers "1" (root side) to "3" (tip)
 TABLE_III_1: dict[str, tuple[float, float]] = {
@@ -62,23 +63,10 @@ def stable_pd(q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarr
     """tau_active: PD toward (q_ref, qd_ref) evaluated at the next step (stable PD)."""
     spring = -kp * (q + dt * qd - q_ref)
     damper = -kd * (qd - qd_ref)
-    system = mass_matrix + np.diag(dt * kd)
+    system = mass_matrix.copy()
+    system.flat[:: len(q) + 1] += dt * kd
     qdd = dposv(system, spring + damper)[1]  # M + dt Kd is symmetric positive definite
     return spring + damper - kd * dt * qdd
-
-
-def rotation_error(q_ref: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Rotation vector (3,) of q_ref * q^-1 (quaternions x y z w), the shorter way round."""
-    x1, y1, z1, w1 = q_ref
-    x2, y2, z2, w2 = -q[0], -q[1], -q[2], q[3]
-    w = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
-    v = np.array([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                  w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                  w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-    if w < 0:
-        w, v = -w, -v
-    s = float(np.sqrt(v @ v))
-    return v * (2.0 * np.arctan2(s, w) / s) if s > 1e-12 else 2.0 * v
 
 
 @dataclass
@@ -166,14 +154,6 @@ def grasp_torques_reference(forces: np.ndarray, torsion: np.ndarray, points: np.
                 jac[3:, j] = axes[j]
         tau += jac.T @ np.concatenate([forces[k], torsion[k] * normals[k]])
     return tau
-
-
-def quaternion_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of a unit quaternion x y z w."""
-    x, y, z, w = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 class GraspController:

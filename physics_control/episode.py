@@ -16,7 +16,8 @@ import numpy as np
 
 from grasp_synthesis.objects import GraspObject
 
-from .controller import GraspController, ObjectTarget, grasp_torques, quaternion_matrix
+from .controller import GraspController, ObjectTarget, grasp_torques
+from .rotations import quaternion_matrix
 from .reference import Reference
 from .world import SimWorld
 

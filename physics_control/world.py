@@ -19,6 +19,7 @@ from grasp_synthesis.objects import GraspObject
 
 from .hand_urdf import LINK_BONES, URDF_JOINTS, write_hand_urdf
 from .root import RootMount
+from .rotations import quaternion_matrix, quaternion_multiply
 
 #: gravity, m/s^2
 GRAVITY = 9.81
@@ -92,6 +93,8 @@ class SimWorld:
         self._slot = {int(link): k for k, link in enumerate(self.links)}
         self.body = self._load_object(obj)
         self.com_offset = self._com_offset()
+        inverse = np.linalg.inv(self.com_offset)
+        self._frame_from_com = (inverse[:3, 3], Rotation.from_matrix(inverse[:3, :3]).as_quat())
         self._read_dynamics()
         self.set_object_pose(object_pose)
 
@@ -151,8 +154,9 @@ class SimWorld:
     def object_pose(self) -> np.ndarray:
         """The object frame's world pose (7,)."""
         s = self.object_state()
-        t = _pose_matrix(s.position, s.quaternion) @ np.linalg.inv(self.com_offset)
-        return np.concatenate([t[:3, 3], Rotation.from_matrix(t[:3, :3]).as_quat()])
+        offset_position, offset_quaternion = self._frame_from_com
+        return np.concatenate([s.position + quaternion_matrix(s.quaternion) @ offset_position,
+                               quaternion_multiply(s.quaternion, offset_quaternion)])
 
     def _read_dynamics(self) -> None:
         info = p.getDynamicsInfo(self.body, -1, physicsClientId=self.client)

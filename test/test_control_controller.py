@@ -7,7 +7,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from physics_control.controller import (grasp_torques, grasp_torques_reference, joint_gains,
-                                        rotation_error, stable_pd)
+                                        stable_pd)
+from physics_control.rotations import quaternion_matrix, quaternion_multiply, rotation_error
 from physics_control.hand_urdf import URDF_JOINTS
 from physics_control.root import RootMount
 
@@ -57,6 +58,13 @@ def test_rotation_error_is_the_relative_rotation_vector() -> None:
     expected = (a * b.inv()).as_rotvec()
     assert np.allclose(rotation_error(a.as_quat(), b.as_quat()), expected, atol=1e-9)
     assert np.allclose(rotation_error(a.as_quat(), a.as_quat()), 0)
+
+
+def test_quaternion_helpers_match_scipy() -> None:
+    a, b = Rotation.random(2, random_state=6)
+    assert np.allclose(quaternion_matrix(a.as_quat()), a.as_matrix())
+    product = quaternion_multiply(a.as_quat(), b.as_quat())
+    assert np.allclose(Rotation.from_quat(product).as_matrix(), (a * b).as_matrix())
 
 
 def test_root_mount_round_trip() -> None:
