@@ -5,6 +5,11 @@ and a yaw of that frame about the object's vertical axis. The kernel poses the h
 vertices (the model's own FK and skinning), moves them into the object's field frame and reads
 the signed distance grid:
 
+Collision vertices are carried rigidly by their dominant bone (their rest position in that
+bone's frame: a few tenths of a millimetre off the blended skin except near joints, which the
+IK and the exact check after the swarm see skinned), grouped by bone with a bounding sphere per
+bone: a bone whose sphere clears the object and the table skips its vertices.
+
 - E_k (Eq. III.6-7): the mean over frames of pene_i = d [deepest vertex below 0.2 mm] plus the
   deepest penetration in mm (a slope the stepwise penalty lacks), d = 10; the table (z = 0)
   counts as an obstacle like the object;
@@ -54,8 +59,8 @@ def _skinned(local, bones, weights, rot, trans, i):
 
 @njit(cache=True, parallel=True)
 def _swarm_kernel(poses, yaws, com, table_z, values, origin, inv_h, parents, rest_rot, rest_off,
-                  kinds, axes, bone_dofs, local, bones, weights, collision_ids, contact_ids,
-                  pair_a, pair_b, out, distances):
+                  kinds, axes, bone_dofs, local, bones, weights, collision_local, bone_start,
+                  sphere_centres, sphere_radii, contact_ids, pair_a, pair_b, out, distances):
     n_particles, n_frames = poses.shape[0], poses.shape[1]
     n_bones, n_dof = parents.shape[0], poses.shape[2]
     n_contacts = contact_ids.shape[0]
@@ -68,13 +73,27 @@ def _swarm_kernel(poses, yaws, com, table_z, values, origin, inv_h, parents, res
             _fk_kernel(poses[p, f], parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot,
                        trans, w_axes, w_orig)
             deepest = 0.0
-            for k in range(collision_ids.shape[0]):
-                x, y, z = _skinned(local, bones, weights, rot, trans, collision_ids[k])
-                depth = -(z - table_z)
+            for b in range(n_bones):
+                if bone_start[b] == bone_start[b + 1]:
+                    continue
+                lx, ly, lz = sphere_centres[b, 0], sphere_centres[b, 1], sphere_centres[b, 2]
+                x = rot[b, 0, 0] * lx + rot[b, 0, 1] * ly + rot[b, 0, 2] * lz + trans[b, 0]
+                y = rot[b, 1, 0] * lx + rot[b, 1, 1] * ly + rot[b, 1, 2] * lz + trans[b, 1]
+                z = rot[b, 2, 0] * lx + rot[b, 2, 1] * ly + rot[b, 2, 2] * lz + trans[b, 2]
                 d, _, _, _ = trilinear(values, origin, inv_h, c * x - s * y + com[0],
                                        s * x + c * y + com[1], z + com[2])
-                depth = max(depth, -d)
-                deepest = max(deepest, depth)
+                if d > sphere_radii[b] and z - table_z > sphere_radii[b]:
+                    continue
+                for k in range(bone_start[b], bone_start[b + 1]):
+                    lx, ly, lz = collision_local[k, 0], collision_local[k, 1], collision_local[k, 2]
+                    x = rot[b, 0, 0] * lx + rot[b, 0, 1] * ly + rot[b, 0, 2] * lz + trans[b, 0]
+                    y = rot[b, 1, 0] * lx + rot[b, 1, 1] * ly + rot[b, 1, 2] * lz + trans[b, 1]
+                    z = rot[b, 2, 0] * lx + rot[b, 2, 1] * ly + rot[b, 2, 2] * lz + trans[b, 2]
+                    depth = -(z - table_z)
+                    d, _, _, _ = trilinear(values, origin, inv_h, c * x - s * y + com[0],
+                                           s * x + c * y + com[1], z + com[2])
+                    depth = max(depth, -d)
+                    deepest = max(deepest, depth)
             collision += (PENALTY if deepest > PENETRATION_TOLERANCE else 0.0) + 1000.0 * deepest
         out[p, 0] = collision / n_frames
         # contact terms at the last frame (the FK above left it in rot, trans)
@@ -111,8 +130,46 @@ def _swarm_kernel(poses, yaws, com, table_z, values, origin, inv_h, parents, res
         out[p, 3] = cones
 
 
+class CollisionSet(NamedTuple):
+    """Collision vertices sorted by dominant bone, with each bone's bounding sphere.
+
+    ids (k,), local (k, 3) rest positions in the dominant bone's frame; bone_start
+    (n_bones + 1,): bone b owns rows bone_start[b]:bone_start[b + 1]; centres (n_bones, 3) in
+    the bone frames; radii (n_bones,) metres
+    """
+
+    ids: np.ndarray
+    local: np.ndarray
+    bone_start: np.ndarray
+    centres: np.ndarray
+    radii: np.ndarray
+
+
+#: slack on a bone sphere's radius for skinning blends and bending neighbours (m)
+_SPHERE_SLACK = 0.006
+
+
+def collision_set(hand, ids: np.ndarray) -> CollisionSet:
+    """Group ``ids`` by dominant bone and fit each bone's sphere at the rest pose."""
+    rest = hand.vertices(np.zeros(33))
+    transforms = hand.model.bone_transforms(None, None, np.zeros(33))
+    n_bones = len(transforms)
+    ids = np.asarray(ids)[np.argsort(hand.dominant[ids], kind="stable")]
+    owner = hand.dominant[ids]
+    start = np.searchsorted(owner, np.arange(n_bones + 1))
+    local = np.einsum("kji,kj->ki", transforms[owner, :3, :3], rest[ids] - transforms[owner, :3, 3])
+    centres, radii = np.zeros((n_bones, 3)), np.zeros(n_bones)
+    for b in range(n_bones):
+        mine = local[start[b]:start[b + 1]]
+        if len(mine):
+            centres[b] = mine.mean(axis=0)
+            radii[b] = np.linalg.norm(mine - centres[b], axis=1).max() + _SPHERE_SLACK
+    return CollisionSet(ids.astype(np.int64), np.ascontiguousarray(local), start.astype(np.int64),
+                        centres, radii)
+
+
 def swarm_terms(poses: np.ndarray, yaws: np.ndarray, com: np.ndarray, table_z: float, field,
-                hand, collision_ids: np.ndarray, contact_ids: np.ndarray,
+                hand, collision: CollisionSet, contact_ids: np.ndarray,
                 pairs: list[tuple[int, int]]) -> SwarmTerms:
     """E_k, E_d, E1, E2 of every particle.
 
@@ -128,8 +185,8 @@ def swarm_terms(poses: np.ndarray, yaws: np.ndarray, com: np.ndarray, table_z: f
     pair_b = np.array([b for _, b in pairs], dtype=np.int64)
     _swarm_kernel(poses, np.asarray(yaws, dtype=float), np.asarray(com, dtype=float),
                   float(table_z), field.values, field.origin, 1.0 / field.spacing, *hand.chain,
-                  hand.local, hand.bones, hand.weights, np.asarray(collision_ids, dtype=np.int64),
-                  np.asarray(contact_ids, dtype=np.int64), pair_a, pair_b, out, distances)
+                  hand.local, hand.bones, hand.weights, collision.local, collision.bone_start,
+                  collision.centres, collision.radii, np.asarray(contact_ids, dtype=np.int64), pair_a, pair_b, out, distances)
     return SwarmTerms(out[:, 0], out[:, 1], out[:, 2], out[:, 3], distances)
 
 

@@ -1,10 +1,12 @@
 """Inverse kinematics refinement of the grasp pose (end of Sec. III.4.1.4).
 
 The optimiser leaves contact points near but not on the surface. Damped Gauss-Newton on the
-33 DoF pulls each contact point of the grip onto the surface (residual: its signed distance
-minus :data:`CONTACT_TARGET`) while every other hand vertex closer than :data:`CLEARANCE` to
-the object or the table is pushed back out (one-sided residuals, weighted higher, so the fix
-never buys contact with penetration), and a weak prior keeps the pose near the optimiser's.
+33 DoF pulls each contact link of the grip onto the surface: its contact point is the link's
+skin vertex nearest the object at each iteration (a pad touches where it is closest, so a
+fixed vertex would fight the pad's tilt), its residual the signed distance minus
+:data:`CONTACT_TARGET`. Every other hand vertex closer than :data:`CLEARANCE` to the object or
+the table is pushed back out (one-sided residuals, weighted higher, so the fix never buys
+contact with penetration), and a weak prior keeps the pose near the optimiser's.
 Distances are read from the signed distance grid; ``exact`` (a callable giving exact signed
 distances of points) polishes the last iterations on the active vertices.
 """
@@ -17,19 +19,26 @@ import numpy as np
 
 from .hand import HandGeometry
 
-CONTACT_TARGET, CLEARANCE = 2e-4, 6e-4
+CONTACT_TARGET, CLEARANCE = 3e-4, 3e-4
 _W_CONTACT, _W_CLEAR, _W_PRIOR, _DAMPING = 1.0, 10.0, 2e-3, 1e-6
 _ACTIVE_BAND = 0.004  # vertices within this distance are checked by the exact polish (m)
 
 
-def refine_grasp(hand: HandGeometry, q0: np.ndarray, contact_ids: np.ndarray, field,
-                 exact: Callable[[np.ndarray], np.ndarray] | None = None, iterations: int = 12,
+def nearest_in_groups(distance: np.ndarray, groups: list[np.ndarray]) -> np.ndarray:
+    """Per vertex group (a contact link's skin), the id of its vertex of least distance."""
+    return np.array([g[np.argmin(distance[g])] for g in groups])
+
+
+def refine_grasp(hand: HandGeometry, q0: np.ndarray, groups: list[np.ndarray], field,
+                 exact: Callable[[np.ndarray], np.ndarray] | None = None, iterations: int = 10,
                  exact_iterations: int = 3) -> np.ndarray:
-    """The grasp pose (33,) in the object frame after refinement (q0 in the object frame)."""
+    """The grasp pose (33,) in the object frame after refinement (q0 in the object frame).
+
+    groups : per contact link, the ids of its skin vertices
+    """
     q = np.array(q0, dtype=float)
-    contact_ids = np.asarray(contact_ids)
-    others = np.setdiff1d(np.arange(hand.local.shape[0]), contact_ids)
     subject = hand.model.subject(None, None)
+    everyone = np.arange(hand.local.shape[0])
     for it in range(iterations + exact_iterations):
         vertices = subject.vertices(q)
         values = field.with_gradient(vertices)
@@ -41,6 +50,8 @@ def refine_grasp(hand: HandGeometry, q0: np.ndarray, contact_ids: np.ndarray, fi
         use_table = table < distance
         clear = np.where(use_table, table, distance)
         normal = np.where(use_table[:, None], np.array([0.0, 0.0, 1.0]), gradient)
+        contact_ids = nearest_in_groups(clear, groups)
+        others = np.setdiff1d(everyone, contact_ids)
         blocked = others[clear[others] < CLEARANCE]
         ids = np.concatenate([contact_ids, blocked])
         residual = np.concatenate([_W_CONTACT * (clear[contact_ids] - CONTACT_TARGET),

@@ -27,11 +27,11 @@ from hand_tracking.model import BONE_NAMES
 
 from .database.format import load_database
 from .editing import laplacian_edit, nearest_example
-from .energy import swarm_terms
+from .energy import collision_set, swarm_terms
 from .feasibility import feasibility
 from .grips import GRIPS, antagonist_indices
 from .hand import HandGeometry, hand_geometry, palm_transform, transform_poses, with_palm
-from .ik import refine_grasp
+from .ik import nearest_in_groups, refine_grasp
 from .motion_model import TRANSLATION_SCALE, ClosingModel, load_models
 from .objects import GraspObject
 from .plan import FPS, Contact, GraspPlan, GraspSynthesisError
@@ -46,6 +46,8 @@ MAX_GRASP_WIDTH = 0.14
 CLOSING_FRACTIONS = np.array([0.5, 0.7, 0.85, 1.0])
 SWARM, GENERATIONS, CANDIDATES, AUTO_GRIPS = 32, 24, 6, 3
 _LIFT = 0.10
+#: a contact link's pad: its skin within this distance of the annotated contact vertex (m)
+PAD_RADIUS = 0.012
 
 
 @dataclass(frozen=True)
@@ -96,19 +98,42 @@ class Synthesizer:
         n = self.hand.local.shape[0]
         tips = np.concatenate([self.hand.bone_vertices(f"{f}_distal")
                                for f in ("thumb", "index", "middle", "ring", "pinky")])
-        self.collision_ids = np.union1d(np.arange(0, n, 8), tips[::2])
+        self.collision = collision_set(self.hand, np.union1d(np.arange(0, n, 6), tips[::2]))
         self._fields: dict[str, tuple[SignedDistanceField, float]] = {}
+        self._groups: dict[str, list[np.ndarray]] = {}
         self._examples = self._index_examples()
 
+    def contact_groups(self, grip: str) -> list[np.ndarray]:
+        """Per contact link of the grip, the skin vertices near its annotated contact point
+        (within :data:`PAD_RADIUS` of it at rest, on the same bone)."""
+        if grip not in self._groups:
+            rest = self.hand.vertices(np.zeros(33))
+            groups = []
+            for v in self.models[grip].contact_vertices:
+                same = np.flatnonzero(self.hand.dominant == self.hand.dominant[v])
+                groups.append(same[np.linalg.norm(rest[same] - rest[v], axis=1) < PAD_RADIUS])
+            self._groups[grip] = groups
+        return self._groups[grip]
+
     # -- database examples for reaching and manipulation ---------------------------------------
-    def _index_examples(self) -> dict[str, list]:
-        db, out = self.db, {"reaching": [], "manipulation": []}
+    def _index_examples(self) -> dict[str, tuple]:
+        """Per grip (and "" for all): reaching examples with their (start, end) features
+        (palm position scaled by TRANSLATION_SCALE), and manipulation object paths with their
+        end displacements."""
+        db = self.db
+        scale = np.r_[np.full(3, TRANSLATION_SCALE), np.ones(30)]
+        reaching, carrying = {}, {}
         for s in range(len(db["start"])):
             start, ends = db["start"][s], db["phase_ends"][s]
             q = db["q"][start:start + db["length"][s]].astype(float)
-            poses = db["object_poses"][start:start + db["length"][s]].astype(float)
-            out["reaching"].append((str(db["grip"][s]), q[:ends[0] + 1]))
-            out["manipulation"].append((str(db["grip"][s]), poses[ends[1] + 1:, :3]))
+            path = db["object_poses"][start + ends[1] + 1:start + db["length"][s], :3].astype(float)
+            for key in (str(db["grip"][s]), ""):
+                reaching.setdefault(key, []).append(q[:ends[0] + 1])
+                carrying.setdefault(key, []).append(np.vstack([np.zeros((1, 3)), path]))
+        out = {}
+        for key in reaching:
+            features = np.array([np.concatenate([r[-1] * scale, r[0] * scale]) for r in reaching[key]])
+            out[key] = (reaching[key], features, carrying[key], np.array([p[-1] for p in carrying[key]]))
         return out
 
     def field(self, obj: GraspObject) -> tuple[SignedDistanceField, float]:
@@ -120,7 +145,8 @@ class Synthesizer:
         return self._fields[obj.spec]
 
     # -- closing -------------------------------------------------------------------------------
-    def _objective(self, obj, field, model, weights, yaw0):
+    def objective(self, obj, field, model, weights, yaw0):
+        """Eq. III.4 of a whole swarm: x (P, M + K + 1) = (alpha, gamma, yaw) -> (P,)."""
         grip = GRIPS[model.grip]
         pairs = antagonist_indices(grip)
         m, k = model.n_alpha, model.n_gamma
@@ -129,7 +155,7 @@ class Synthesizer:
         def energy(x: np.ndarray, detail: bool = False):
             poses = model.final_poses(x[:, :m], CLOSING_FRACTIONS)
             terms = swarm_terms(poses, x[:, -1], obj.center_of_mass, table_z, field, self.hand,
-                                self.collision_ids, model.contact_vertices, pairs)
+                                self.collision, model.contact_vertices, pairs)
             prior = model.neg_log_prior(x[:, :m + k])
             control = np.angle(np.exp(1j * (x[:, -1] - yaw0))) ** 2
             total = (weights.prior * prior + weights.control * control
@@ -144,7 +170,11 @@ class Synthesizer:
         near = np.flatnonzero(field(vertices) < 0.005)
         signed = exact_signed_distance(obj.mesh, vertices[near]) if len(near) else np.zeros(1)
         penetration = max(0.0, -float(signed.min()), -float(vertices[:, 2].min())) * 1000
-        ids = model.contact_vertices
+        groups = self.contact_groups(model.grip)
+        candidates = np.concatenate(groups)
+        exact = np.full(len(vertices), np.inf)
+        exact[candidates] = unsigned_distance(obj.mesh, vertices[candidates])[0]
+        ids = nearest_in_groups(exact, groups)
         distance, surface = unsigned_distance(obj.mesh, vertices[ids])
         normals = field.with_gradient(surface)[:, 1:]
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
@@ -168,7 +198,7 @@ class Synthesizer:
         field, _ = self.field(obj)
         rng = np.random.default_rng(seed)
         m, k = model.n_alpha, model.n_gamma
-        energy = self._objective(obj, field, model, weights, yaw0)
+        energy = self.objective(obj, field, model, weights, yaw0)
         initial = np.hstack([model.sample(rng, SWARM), yaw0 + rng.normal(0, 0.6, (SWARM, 1))])
         lower = np.concatenate([np.full(m + k, -3.0), [yaw0 - np.pi]])
         upper = np.concatenate([np.full(m + k, 3.0), [yaw0 + np.pi]])
@@ -181,7 +211,7 @@ class Synthesizer:
             grasp = model.final_poses(alpha[None], np.array([1.0]))[0, 0]
             q_obj = with_palm(grasp, _yaw_frame(obj, yaw) @ palm_transform(grasp))
             if refine:
-                q_obj = refine_grasp(self.hand, q_obj, model.contact_vertices, field,
+                q_obj = refine_grasp(self.hand, q_obj, self.contact_groups(grip), field,
                                      exact=lambda p: exact_signed_distance(obj.mesh, p))
             pen, contact, lp, contacts, reason = self._check(obj, field, model, q_obj)
             attempt = _Attempt(q_obj, yaw, alpha, gamma, pen, contact, lp, contacts,
@@ -217,11 +247,12 @@ class Synthesizer:
                 f"object too large for the hand: its smallest extent {width * 1000:.0f} mm exceeds "
                 f"the hand's span {MAX_GRASP_WIDTH * 1000:.0f} mm")
         _, sdf_ms = self.field(obj)
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         grips = self.rank_grips(obj)[:AUTO_GRIPS] if grip == "auto" else [grip]
         attempts = {g: self.close(obj, g, weights, seed, refine=refine) for g in grips}
         good = {g: a for g, a in attempts.items() if not a.reason}
         closing_ms = 1000 * (time.perf_counter() - started)
+        closing_cpu_ms = 1000 * (time.process_time() - cpu)
         if not good:
             detail = "; ".join(f"{g}: {a.reason}" for g, a in attempts.items())
             heavy = all(a.penetration_mm <= MAX_PENETRATION_MM and a.contact_mm <= MAX_CONTACT_MM
@@ -232,9 +263,10 @@ class Synthesizer:
             raise GraspSynthesisError(f"{lead}; best candidates: {detail}")
         grip = min(good, key=lambda g: good[g].energy)
         attempt = good[grip]
-        return self._assemble(obj, grip, attempt, world_obj, target, closing_ms, sdf_ms)
+        return self._assemble(obj, grip, attempt, world_obj, target,
+                              {"closing": closing_ms, "closing_cpu": closing_cpu_ms, "sdf": sdf_ms})
 
-    def _assemble(self, obj, grip, attempt, world_obj, target, closing_ms, sdf_ms) -> GraspPlan:
+    def _assemble(self, obj, grip, attempt, world_obj, target, timings) -> GraspPlan:
         model = self.models[grip]
         canon = _yaw_frame(obj, attempt.yaw)
         to_canon = np.linalg.inv(canon)
@@ -269,30 +301,26 @@ class Synthesizer:
             phase_ends={"reaching": n_r - 1, "closing": n_r + n_c - 1, "manipulation": len(q_canon) - 1},
             contacts=attempt.contacts, lp_feasible=attempt.lp,
             max_penetration_mm=attempt.penetration_mm, max_contact_distance_mm=attempt.contact_mm,
-            timings_ms={"closing": closing_ms, "reaching": reaching_ms,
-                        "manipulation": manipulation_ms, "sdf": sdf_ms})
+            timings_ms={**timings, "reaching": reaching_ms, "manipulation": manipulation_ms})
 
     def reach(self, grip: str, closing_canon: np.ndarray, start: np.ndarray | None = None) -> np.ndarray:
-        """Reaching poses (canonical frame) ending at the closing's first pose (Eq. III.17)."""
-        examples = [q for g, q in self._examples["reaching"] if g == grip] or \
-            [q for _, q in self._examples["reaching"]]
+        """Reaching poses (canonical frame) ending at the closing's first pose (Eq. III.17):
+        the database reach whose end (and start, if given) is nearest, edited to meet them."""
+        examples, features, _, _ = self._examples.get(grip, self._examples[""])
         scale = np.r_[np.full(3, TRANSLATION_SCALE), np.ones(30)]
-        ends = np.array([q[-1] * scale for q in examples])
-        query = closing_canon[0] * scale
-        if start is not None:
-            ends = np.hstack([ends, np.array([q[0] * scale for q in examples])])
-            query = np.concatenate([query, start * scale])
-        example = examples[nearest_example(ends, query)]
-        first = example[0] if start is None else start
-        edited = laplacian_edit(example, first, closing_canon[0], closing_canon[1])
+        if start is None:
+            example = examples[nearest_example(features[:, :33], closing_canon[0] * scale)]
+            start = example[0]
+        else:
+            query = np.concatenate([closing_canon[0] * scale, start * scale])
+            example = examples[nearest_example(features, query)]
+        edited = laplacian_edit(example, start, closing_canon[0], closing_canon[1])
         return edited[:-1]  # its last frame is the closing's first
 
     def carry(self, grip: str, displacement: np.ndarray) -> np.ndarray:
         """Object displacements (N, 3) from rest to ``displacement`` (canonical axes)."""
-        examples = [p for g, p in self._examples["manipulation"] if g == grip] or \
-            [p for _, p in self._examples["manipulation"]]
-        example = examples[nearest_example(np.array([p[-1] for p in examples]), displacement)]
-        example = np.vstack([np.zeros((1, 3)), example])
+        _, _, paths, ends = self._examples.get(grip, self._examples[""])
+        example = paths[nearest_example(ends, displacement)]
         return laplacian_edit(example, np.zeros(3), displacement)[1:]
 
 

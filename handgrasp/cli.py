@@ -24,6 +24,7 @@ SUBCOMMANDS: dict[str, str] = {
     "synth": "hand_tracking.synth.cli",
     "eval": "hand_tracking.evaluation.cli",
     "bench": "handgrasp.bench.cli",
+    "synthesize": "grasp_synthesis.cli",
     "eval-grasp": "physics_control.cli",
 }
 

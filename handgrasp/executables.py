@@ -11,5 +11,6 @@ NODE_EXECUTABLES: dict[str, str] = {
     "listener": "handgrasp.nodes.listener:main",
     "depth_source": "hand_tracking.nodes.depth_source:main",
     "hand_tracker": "hand_tracking.nodes.hand_tracker:main",
+    "grasp_synthesizer": "grasp_synthesis.node:main",
     "grasp_controller": "physics_control.nodes.grasp_controller:main",
 }

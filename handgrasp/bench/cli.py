@@ -20,6 +20,7 @@ BENCHMARKS: dict[str, str] = {
     "replay": "handgrasp.bench.replay",
     "render": "handgrasp.bench.render",
     "tracker": "handgrasp.bench.tracker",
+    "synthesis": "grasp_synthesis.bench",
     "control": "physics_control.bench",
 }
 

@@ -1,0 +1,82 @@
+"""The grasp synthesizer of the graph: a grasp request in, the hand and object trajectories out.
+
+Subscribes ``/grasp/request`` (handgrasp_msgs/GraspRequest, reliable). For each request it
+publishes ``/grasp/trajectory`` (trajectory_msgs/JointTrajectory, JOINT_NAMES_33 with the palm
+in the ``world`` frame), ``/grasp/object_trajectory`` (nav_msgs/Path, the object's reference
+pose per frame) and ``/grasp/result`` (std_msgs/String, JSON: the plan's figures, or
+``{"ok": false, "reason": ...}`` for a request no grasp can satisfy; then nothing is published
+on the trajectory topics). Outputs are latched, so a controller that starts later still gets
+the last plan. Synthesis runs on a worker thread that always takes the newest request.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import handgrasp.runtime as rt
+
+from .messages import (OBJECT_TOPIC, OUTPUT_TYPES, RESULT_TOPIC, TRAJECTORY_TOPIC, WORLD_FRAME,
+                       plan_messages, request_fields, result)
+
+GraspRequest = rt.get_message("handgrasp_msgs/msg/GraspRequest")
+REQUEST_TOPIC = "/grasp/request"
+
+
+class GraspSynthesizerNode(rt.Node):
+    def __init__(self) -> None:
+        super().__init__("grasp_synthesizer")
+        p = self.declare_parameter
+        self.frame_id = p("frame_id", WORLD_FRAME, rt.describe("frame of the trajectories")).value
+        self.seed = p("seed", 0, rt.describe("random seed of the swarm", int_range=(0, 2**31 - 1))).value
+        from .synthesis import default_synthesizer
+
+        try:
+            self.synthesizer = default_synthesizer()
+        except ValueError as exc:  # a missing or corrupt database / model file
+            raise rt.NodeConfigurationError(str(exc)) from None
+        self.pubs = {topic: self.create_publisher(rt.get_message(type_name), topic, rt.LATCHED_QOS)
+                     for topic, type_name in OUTPUT_TYPES.items()}
+        self.create_subscription(GraspRequest, REQUEST_TOPIC, self.on_request, rt.STATE_QOS)
+        self._pending = None
+        self._wake = threading.Condition()
+        self._worker = threading.Thread(target=self._work, daemon=True)
+        self._worker.start()
+        self.get_logger().info(f"grasp synthesizer ready: {len(self.synthesizer.models)} grip models")
+
+    def on_request(self, msg) -> None:
+        with self._wake:
+            self._pending = msg
+            self._wake.notify()
+
+    def _work(self) -> None:
+        while True:
+            with self._wake:
+                while self._pending is None:
+                    self._wake.wait()
+                msg, self._pending = self._pending, None
+            self._handle(msg)
+
+    def _handle(self, msg) -> None:
+        from .objects import parse_object_spec
+
+        fields = request_fields(msg)
+        try:
+            obj = parse_object_spec(fields["spec"], fields["mass"], fields["friction"])
+            plan = self.synthesizer.synthesize(obj, fields["grip"], fields["target"], self.seed,
+                                               fields["object_pose"])
+        except ValueError as exc:  # GraspSynthesisError, a bad spec or mesh
+            self.get_logger().warning(f"grasp request refused: {exc}")
+            self.pubs[RESULT_TOPIC].publish(result({"ok": False, "object": fields["spec"],
+                                                    "grip": fields["grip"], "reason": str(exc)}))
+            return
+        messages = plan_messages(plan, time.time_ns(), self.frame_id)
+        for topic in (TRAJECTORY_TOPIC, OBJECT_TOPIC, RESULT_TOPIC):  # the result last
+            self.pubs[topic].publish(messages[topic])
+        self.get_logger().info(
+            f"{plan.grip} grasp of {obj.spec}: closing {plan.timings_ms['closing']:.0f} ms, "
+            f"penetration {plan.max_penetration_mm:.2f} mm, LP feasible {plan.lp_feasible}")
+
+
+def main(args: list[str] | None = None) -> int:
+    return rt.run_node(GraspSynthesizerNode, args)
