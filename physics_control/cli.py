@@ -34,6 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--mass", type=float, help="object mass, kg")
     parser.add_argument("--friction", type=float, help="object friction coefficient")
     parser.add_argument("--controller", choices=MODES, default="full")
+    parser.add_argument("--object-gains", type=float, nargs=2, metavar=("KP", "KD"),
+                        help="virtual-force gains per unit mass/inertia (default Table III.1: 5 0.5)")
     parser.add_argument("--tests", default="lift,hold6,balls,pulses,mass,friction",
                         help=f"comma-separated, of {','.join(TESTS)}")
     parser.add_argument("--json", type=Path, metavar="OUT.json", help="write the report here")
@@ -80,6 +82,7 @@ def main(args: argparse.Namespace) -> int:
         try:
             plan = make_plan(spec, args.grip, args.plan, args.mass, args.friction)
             report = evaluate(plan, args.controller, tests if single else ("lift",),
+                              table=_gains(args.object_gains),
                               on_world=_snapshot_writer(args.snapshots, spec),
                               progress=(lambda label: print(f"  {label}", file=sys.stderr))
                               if single else None)
@@ -101,6 +104,15 @@ def main(args: argparse.Namespace) -> int:
     if markdown is not None:
         markdown.write_text(text + "\n")
     return 1 if any("error" in r for r in reports) and single else 0
+
+
+def _gains(object_gains: list[float] | None) -> dict[str, tuple[float, float]]:
+    from .controller import TABLE_III_1
+
+    table = dict(TABLE_III_1)
+    if object_gains is not None:
+        table["object_translate"] = table["object_rotate"] = tuple(object_gains)
+    return table
 
 
 def _set_summary(reports: list[dict], controller: str) -> dict:

@@ -3,7 +3,8 @@
 For up to ``slots`` contact patches k (one per hand link), each with a centre of pressure r_k
 (relative to the object's COM) and an inward normal n_k, find forces f_k = B_k lambda_k inside a
 polyhedral friction cone (``edges`` unit generators, lambda >= 0) and torsional torques l_k n_k
-(|l_k| <= ``torsion_radius`` times the normal force) minimising
+(|l_k| <= ``torsion_radius`` times the normal force), each patch pressing with at least
+``min_normal`` newtons (0: the paper's problem; > 0 a grip-force floor), minimising
 
     a1 |sum f_k + G - f_v|^2 + a2 |(sum r_k x f_k + l_k n_k - tau_v) / L|^2
     + a3 sum |f_k|^2 + a4 sum (l_k / L)^2
@@ -57,11 +58,12 @@ class ContactForceQP:
     """Eq. III.23 for up to ``slots`` patches; :meth:`solve` updates the problem and solves."""
 
     def __init__(self, slots: int, mu: float, length: float, edges: int = 4,
-                 torsion_radius: float = 0.005, alphas: tuple[float, ...] = ALPHAS) -> None:
+                 torsion_radius: float = 0.005, alphas: tuple[float, ...] = ALPHAS,
+                 min_normal: float = 0.0) -> None:
         if not (slots > 0 and mu > 0 and length > 0 and edges >= 3):
             raise ValueError("need slots > 0, mu > 0, length > 0 and edges >= 3")
         self.slots, self.mu, self.length, self.edges = slots, mu, length, edges
-        self.torsion_radius, self.alphas = torsion_radius, alphas
+        self.torsion_radius, self.alphas, self.min_normal = torsion_radius, alphas, min_normal
         e = slots * edges
         self._n = e + slots + 6
         self._lam, self._l, self._w = slice(0, e), slice(e, e + slots), slice(e + slots, self._n)
@@ -125,7 +127,11 @@ class ContactForceQP:
                     rows.append(base + sign_row + s), cols.append(s * m + i)
                     fixed_vals.append(self.torsion_radius * normal_share)
                 rows.append(base + sign_row + s), cols.append(k * m + s), fixed_vals.append(sign)
-        n_rows = base + 2 * k
+        base += 2 * k
+        for s in range(k):  # normal force of each patch (>= min_normal while in contact)
+            for i in range(m):
+                rows.append(base + s), cols.append(s * m + i), fixed_vals.append(normal_share)
+        n_rows = base + k
         ids = np.arange(1, len(rows) + 1, dtype=float)
         A = sp.csc_matrix((ids, (rows, cols)), shape=(n_rows, n))
         self._order = A.data.astype(int) - 1  # CSC data position -> triplet index
@@ -135,8 +141,9 @@ class ContactForceQP:
         A.data = self._triplets[self._order]
         self._A = A
         inf = _INF
-        self._lower = np.concatenate([np.zeros(6), np.zeros(k * m), np.zeros(k), np.zeros(2 * k)])
-        self._upper = np.concatenate([np.zeros(6), np.zeros(k * m), np.zeros(k), np.full(2 * k, inf)])
+        self._lower = np.concatenate([np.zeros(6), np.zeros(k * m), np.zeros(k), np.zeros(3 * k)])
+        self._upper = np.concatenate([np.zeros(6), np.zeros(k * m), np.zeros(k), np.full(3 * k, inf)])
+        self._normal_rows = slice(n_rows - k, n_rows)
         self._A_rows = n_rows
         self._l_rows = slice(6 + k * m, 6 + k * m + k)
         self._lam_rows = slice(6, 6 + k * m)
@@ -187,6 +194,7 @@ class ContactForceQP:
         bound = np.where(active, _INF, 0.0)  # patches out of contact carry nothing
         self._upper[self._lam_rows] = np.repeat(bound, m)
         self._lower[self._l_rows], self._upper[self._l_rows] = -bound, bound
+        self._lower[self._normal_rows] = np.where(active, self.min_normal, 0.0)
         self._ext.update_data_vec(q=None, l=self._lower, u=self._upper)
         self._gens = gens
         self._active, self._points, self._normals = active.copy(), points.copy(), normals.copy()

@@ -163,13 +163,15 @@ class GraspController:
     """
 
     def __init__(self, mode: str, dt: float, mu: float, object_size: float, slots: int,
-                 table: dict[str, tuple[float, float]] = TABLE_III_1) -> None:
+                 table: dict[str, tuple[float, float]] = TABLE_III_1,
+                 min_normal: float = 0.0) -> None:
         if mode not in MODES:
             raise ValueError(f"controller must be one of {MODES}, got {mode!r}")
         self.mode, self.dt = mode, dt
         self.kp, self.kd = joint_gains(table)
         self.object_gains = table["object_translate"] + table["object_rotate"]
-        self.qp = ContactForceQP(slots, mu, object_size) if mode == "full" else None
+        self.qp = (ContactForceQP(slots, mu, object_size, min_normal=min_normal)
+                   if mode == "full" else None)
         self.last_qp: QPSolution | None = None
 
     def active(self, q, qd, q_ref, qd_ref, mass_matrix) -> np.ndarray:

@@ -16,10 +16,10 @@ import numpy as np
 
 from grasp_synthesis.objects import GraspObject
 
-from .controller import GraspController, ObjectTarget, grasp_torques
+from .controller import TABLE_III_1, GraspController, ObjectTarget, grasp_torques
 from .rotations import quaternion_matrix
 from .reference import Reference
-from .world import SimWorld
+from .world import GRAVITY, SimWorld
 
 #: stages timed in every step, in loop order
 STAGES = ("state", "dynamics", "pd", "contacts", "qp", "jacobian", "step")
@@ -31,6 +31,10 @@ _MAX_JOINT_SPEED, _MAX_OBJECT_SPEED = 200.0, 20.0
 #: an object this far (m) from its reference has been dropped: the run stops there
 _DROPPED = 0.3
 
+#: the QP's friction coefficient as a fraction of the object's: a margin against slip
+FRICTION_MARGIN = 0.5
+#: the QP's least normal force of each contact patch, in object weights (0: the paper's QP)
+GRIP_FLOOR = 1.0
 #: a perturbation: called before each step with (world, step index)
 Event = Callable[[SimWorld, int], None]
 
@@ -89,14 +93,17 @@ class Episode:
     """A world set up for one reference, ready to :meth:`run` (used once)."""
 
     def __init__(self, reference: Reference, obj: GraspObject, mode: str = "full",
-                 mu: float | None = None) -> None:
+                 friction_margin: float = FRICTION_MARGIN, grip_floor: float = GRIP_FLOOR,
+                 table: dict[str, tuple[float, float]] = TABLE_III_1) -> None:
         self.reference = reference
         self.world = SimWorld(obj, reference.mount, reference.object_pose[0], dt=reference.dt)
         self.world.reset_hand(reference.q[0])
         size = float(np.linalg.norm(obj.extents)) / 2
-        self.controller = GraspController(mode, reference.dt, obj.friction if mu is None else mu,
-                                          size, len(self.world.links))
+        self.controller = GraspController(
+            mode, reference.dt, obj.friction * friction_margin, size, len(self.world.links),
+            table=table, min_normal=grip_floor * obj.mass * GRAVITY)
         self.chain = self.world.chain_mask()
+        self.planned = tuple(self.world.link_bones.index(b) for b in reference.contact_bones)
         self.com_reference = self.world.com_poses(reference.object_pose)
 
     def run(self, events: tuple[Event, ...] = (), steps: int | None = None,
@@ -131,7 +138,7 @@ class Episode:
                 tau += gravity_tau
             t3 = t4 = t5 = clock()
             if grasp and i >= ref.grasp_start:
-                patches = world.contact_patches()
+                patches = world.contact_patches(planned=self.planned)
                 if patches.active.any():
                     now = world.object_state()
                     rot = quaternion_matrix(now.quaternion)

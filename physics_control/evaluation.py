@@ -10,7 +10,7 @@ the whole hold (:data:`CRITERIA`). Pure computation over :mod:`physics_control.e
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -21,6 +21,7 @@ from grasp_synthesis.objects import GraspObject
 from grasp_synthesis.plan import FPS, GraspPlan
 
 from .contact_qp import cone_edges
+from .controller import TABLE_III_1
 from .episode import Episode, EpisodeResult, Event
 from .options import TESTS
 from .reference import build_reference
@@ -165,6 +166,7 @@ class Evaluator:
 
     plan: GraspPlan
     mode: str = "full"
+    table: dict[str, tuple[float, float]] = field(default_factory=lambda: dict(TABLE_III_1))
     dt: float = 1e-3
     progress: Callable[[str], None] | None = None
     on_world: Callable[[SimWorld, str], None] | None = None
@@ -178,7 +180,8 @@ class Evaluator:
     def run(self, obj: GraspObject | None = None, events: tuple[Event, ...] = (),
             reference=None, label: str = "") -> dict:
         obj = self.plan.object if obj is None else obj
-        episode = Episode(self.reference if reference is None else reference, obj, self.mode)
+        episode = Episode(self.reference if reference is None else reference, obj, self.mode,
+                          table=self.table)
         try:
             result = episode.run(events)
             if self.on_world is not None and label:
@@ -254,6 +257,7 @@ def evaluate(plan: GraspPlan, mode: str = "full", tests: tuple[str, ...] = TESTS
     ev = Evaluator(plan, mode, **kwargs)
     obj = plan.object
     report: dict = {"object": obj.spec, "grip": plan.grip, "controller": mode,
+                    "object_gains": ev.table["object_translate"] + ev.table["object_rotate"],
                     "mass_kg": obj.mass, "friction": obj.friction, "tests": {}}
     for test in tests:
         report["tests"][test] = getattr(ev, "lift_test" if test == "lift" else test)()

@@ -13,11 +13,12 @@ import numpy as np
 import pybullet as p
 
 from grasp_synthesis.objects import GraspObject
-from grasp_synthesis.plan import FPS, GraspPlan
+from grasp_synthesis.plan import FPS, Contact, GraspPlan
 from hand_tracking.model import JOINT_NAMES_33
 
 from .hand_urdf import describe_hand
 from .root import RootMount
+from .rotations import quaternion_matrix
 from .world import SimWorld
 
 _FINGERS = ("thumb", "index", "middle", "ring", "pinky")
@@ -51,6 +52,24 @@ def _finger_touch(world: SimWorld, palm_joints: np.ndarray, q_open: np.ndarray,
     return 1.0
 
 
+def _contacts(world: SimWorld, reach: float = 0.002) -> tuple[Contact, ...]:
+    """The links touching the object (within ``reach``) at the posed grasp, as plan contacts:
+    the closest point in the bone's frame and on the object (object frame at the origin)."""
+    out = []
+    frames = world.link_frames()
+    for k, bone in enumerate(world.link_bones):
+        link = int(world.links[k])
+        near = p.getClosestPoints(world.hand, world.body, reach, linkIndexA=link,
+                                  physicsClientId=world.client)
+        if not near:
+            continue
+        closest = min(near, key=lambda c: c[8])
+        rotation = quaternion_matrix(frames[link, 3:])
+        local = rotation.T @ (np.asarray(closest[5]) - frames[link, :3])
+        out.append(Contact(bone, local, np.asarray(closest[6])))
+    return tuple(out)
+
+
 def power_grasp_plan(obj: GraspObject, lift: float = 0.1, squeeze: float = 0.04,
                      reach_s: float = 0.5, close_s: float = 0.4, lift_s: float = 1.0,
                      hold_s: float = 2.0) -> GraspPlan:
@@ -69,6 +88,8 @@ def power_grasp_plan(obj: GraspObject, lift: float = 0.1, squeeze: float = 0.04,
             s = min(_finger_touch(world, palm, q_open, q_fist, finger) + squeeze, 1.0)
             dofs = [i for i, n in enumerate(JOINT_NAMES_33) if n.startswith(finger + "_")]
             q_grasp[dofs] = (1 - s) * q_open[dofs] + s * q_fist[dofs]
+        world.reset_hand(np.concatenate([palm, q_grasp[6:]]))
+        contacts = _contacts(world)
     finally:
         world.close()
     counts = [int(round(d * FPS)) for d in (reach_s, close_s, lift_s, hold_s)]
@@ -99,5 +120,5 @@ def power_grasp_plan(obj: GraspObject, lift: float = 0.1, squeeze: float = 0.04,
                      object_poses=object_poses,
                      phase_ends={"reaching": int(ends[0]), "closing": int(ends[1]),
                                  "manipulation": n - 1},
-                     contacts=(), lp_feasible=True, max_penetration_mm=float("nan"),
+                     contacts=contacts, lp_feasible=True, max_penetration_mm=float("nan"),
                      max_contact_distance_mm=float("nan"), timings_ms={})

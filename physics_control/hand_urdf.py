@@ -17,6 +17,7 @@ The text is deterministic: the same model gives the same URDF byte for byte.
 from __future__ import annotations
 
 import hashlib
+import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -222,13 +223,18 @@ def describe_hand(model: HandModel | None = None, palm_mesh_file: str = "palm.ob
 
 def write_hand_urdf(directory: Path | None = None) -> Path:
     """Write the hand's URDF (and palm mesh) into ``directory`` (default: a per-content cache
-    directory under the system temp dir) and return the URDF's path."""
+    directory under the system temp dir) and return the URDF's path. Files are replaced
+    atomically, so processes sharing the cache never read a half-written one."""
     description = describe_hand()
     digest = hashlib.sha256((description.urdf + description.palm_obj).encode()).hexdigest()[:12]
     directory = Path(tempfile.gettempdir()) / f"handgrasp_hand_{digest}" if directory is None \
         else Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    (directory / "palm.obj").write_text(description.palm_obj)
-    path = directory / "hand.urdf"
-    path.write_text(description.urdf)
-    return path
+    for name, text in (("palm.obj", description.palm_obj), ("hand.urdf", description.urdf)):
+        target = directory / name
+        if target.is_file() and target.read_text() == text:
+            continue
+        with tempfile.NamedTemporaryFile("w", dir=directory, suffix=".tmp", delete=False) as f:
+            f.write(text)
+        os.replace(f.name, target)
+    return directory / "hand.urdf"

@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from grasp_synthesis.plan import GraspPlan
 from hand_tracking.model import JOINT_NAMES_33, POSE_33
 
+from .hand_urdf import LINK_BONES
 from .root import RootMount
 
 
@@ -26,6 +27,7 @@ class Reference:
     object_pose    : (n, 7) object-frame pose (x y z qx qy qz qw), world
     object_velocity, object_angular_velocity : (n, 3)
     grasp_start    : first step of the manipulation phase (tau_grasp applies from here)
+    contact_bones  : the grip's contact bones (the plan's contacts; palm bones as "palm")
     """
 
     dt: float
@@ -36,6 +38,7 @@ class Reference:
     object_velocity: np.ndarray
     object_angular_velocity: np.ndarray
     grasp_start: int
+    contact_bones: tuple[str, ...] = ()
 
     @property
     def steps(self) -> int:
@@ -77,4 +80,6 @@ def build_reference(plan: GraspPlan, dt: float = 1e-3) -> Reference:
                      object_pose=np.hstack([positions, rotations.as_quat()]),
                      object_velocity=np.gradient(positions, dt, axis=0),
                      object_angular_velocity=angular,
-                     grasp_start=int(np.searchsorted(t, grasp_time - 1e-9)))
+                     grasp_start=int(np.searchsorted(t, grasp_time - 1e-9)),
+                     contact_bones=tuple(dict.fromkeys(
+                         c.bone if c.bone in LINK_BONES else "palm" for c in plan.contacts)))

@@ -227,14 +227,26 @@ class SimWorld:
         """pybullet's contact points between the hand (A) and the object (B)."""
         return p.getContactPoints(self.hand, self.body, physicsClientId=self.client)
 
-    def contact_patches(self, max_distance: float = 0.002) -> "Patches":
-        """One patch per hand link touching the object: centre of pressure, inward normal."""
+    def contact_patches(self, max_distance: float = 0.002, planned: tuple[int, ...] = (),
+                        reach: float = 0.015) -> "Patches":
+        """One patch per hand link touching the object (centre of pressure, inward normal),
+        plus the ``planned`` slots (the grip's contact links) that are not touching but lie
+        within ``reach``: their patch is the closest point, so the QP can press them back on."""
         n = len(self.links)
         rows = [(self._slot[c[3]], c[9], *c[6], *c[7]) for c in self.contact_points()
                 if c[8] <= max_distance]
         active, points, normals, force = np.zeros(n, bool), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
         if rows:
             _patches(np.array(rows), active, points, normals, force)
+        for k in planned:
+            if active[k]:
+                continue
+            near = p.getClosestPoints(self.hand, self.body, reach, linkIndexA=int(self.links[k]),
+                                      physicsClientId=self.client)
+            if near:
+                closest = min(near, key=lambda c: c[8])
+                active[k] = True
+                points[k], normals[k] = closest[6], -np.asarray(closest[7])
         return Patches(active, points, normals, force)
 
     def contact_forces(self) -> np.ndarray:

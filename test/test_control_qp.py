@@ -82,6 +82,16 @@ def test_forces_lie_in_the_cones_and_idle_patches_carry_nothing() -> None:
     assert solution.forces.sum(0)[2] > 1.5  # most of the requested lift (regularised)
 
 
+def test_the_grip_floor_presses_every_contact() -> None:
+    active, points, normals = _grip()
+    active[5] = False  # two opposing patches: their floors cancel
+    qp = ContactForceQP(SLOTS, MU, LENGTH, min_normal=0.8)
+    solution = qp.solve(active, points, normals, np.array([0, 0, 0.98]), np.zeros(3))
+    pressing = np.einsum("kc,kc->k", solution.forces, normals)[active]
+    assert np.all(pressing >= 0.8 - 1e-3)
+    assert np.linalg.norm(solution.forces.sum(0) - [0, 0, 0.98]) < 0.15  # still near the net force
+
+
 def test_updates_in_place_match_a_fresh_solver() -> None:
     active, points, normals = _grip()
     warm = ContactForceQP(SLOTS, MU, LENGTH)
