@@ -20,7 +20,9 @@ import numpy as np
 from .hand import HandGeometry
 
 CONTACT_TARGET, CLEARANCE = 3e-4, 3e-4
-_W_CONTACT, _W_CLEAR, _W_PRIOR, _DAMPING = 1.0, 10.0, 2e-3, 1e-6
+_W_CONTACT, _W_CLEAR, _W_PRIOR, _DAMPING = 1.0, 10.0, 1e-4, 2e-4
+#: largest change per iteration: palm position (m), any angle (rad); keeps the linearisation valid
+_MAX_STEP_T, _MAX_STEP_R = 0.003, 0.06
 _ACTIVE_BAND = 0.004  # vertices within this distance are checked by the exact polish (m)
 
 
@@ -30,7 +32,7 @@ def nearest_in_groups(distance: np.ndarray, groups: list[np.ndarray]) -> np.ndar
 
 
 def refine_grasp(hand: HandGeometry, q0: np.ndarray, groups: list[np.ndarray], field,
-                 exact: Callable[[np.ndarray], np.ndarray] | None = None, iterations: int = 10,
+                 exact: Callable[[np.ndarray], np.ndarray] | None = None, iterations: int = 14,
                  exact_iterations: int = 3) -> np.ndarray:
     """The grasp pose (33,) in the object frame after refinement (q0 in the object frame).
 
@@ -38,7 +40,6 @@ def refine_grasp(hand: HandGeometry, q0: np.ndarray, groups: list[np.ndarray], f
     """
     q = np.array(q0, dtype=float)
     subject = hand.model.subject(None, None)
-    everyone = np.arange(hand.local.shape[0])
     for it in range(iterations + exact_iterations):
         vertices = subject.vertices(q)
         values = field.with_gradient(vertices)
@@ -51,15 +52,19 @@ def refine_grasp(hand: HandGeometry, q0: np.ndarray, groups: list[np.ndarray], f
         clear = np.where(use_table, table, distance)
         normal = np.where(use_table[:, None], np.array([0.0, 0.0, 1.0]), gradient)
         contact_ids = nearest_in_groups(clear, groups)
-        others = np.setdiff1d(everyone, contact_ids)
-        blocked = others[clear[others] < CLEARANCE]
+        is_blocked = clear < CLEARANCE
+        is_blocked[contact_ids] = False
+        blocked = np.flatnonzero(is_blocked)
         ids = np.concatenate([contact_ids, blocked])
         residual = np.concatenate([_W_CONTACT * (clear[contact_ids] - CONTACT_TARGET),
                                    _W_CLEAR * (clear[blocked] - CLEARANCE)])
         weights = np.concatenate([np.full(len(contact_ids), _W_CONTACT), np.full(len(blocked), _W_CLEAR)])
         jac = subject.pose_jacobian(q, ids)                    # (k, 3, 33)
         rows = np.einsum("kc,kcd->kd", normal[ids], jac) * weights[:, None]
-        lhs = rows.T @ rows + (_W_PRIOR + _DAMPING) * np.eye(len(q))
-        rhs = -rows.T @ residual - _W_PRIOR * (q - q0)
-        q = np.clip(q + np.linalg.solve(lhs, rhs), hand.lower, hand.upper)
+        # einsum, not BLAS: threaded BLAS on a 33 x 33 product only waits for busy cores
+        lhs = np.einsum("ki,kj->ij", rows, rows) + (_W_PRIOR + _DAMPING) * np.eye(len(q))
+        rhs = -np.einsum("ki,k->i", rows, residual) - _W_PRIOR * (q - q0)
+        step = np.linalg.solve(lhs, rhs)
+        scale = max(1.0, np.abs(step[:3]).max() / _MAX_STEP_T, np.abs(step[3:]).max() / _MAX_STEP_R)
+        q = np.clip(q + step / scale, hand.lower, hand.upper)
     return q

@@ -192,8 +192,9 @@ class Synthesizer:
         return penetration, float(distance.max() * 1000), lp.feasible, tuple(contacts), reason
 
     def close(self, obj: GraspObject, grip: str, weights: Weights = Weights(), seed: int = 0,
-              yaw0: float = 0.0, refine: bool = True) -> _Attempt:
-        """The best acceptable grasp of one grip, or the best failure (``reason`` non-empty)."""
+              yaw0: float = 0.0, refine: bool = True, candidates: int = CANDIDATES) -> _Attempt:
+        """The best acceptable grasp of one grip among the ``candidates`` best particles of the
+        last generation, or the best failure (``reason`` non-empty)."""
         model = self.models[grip]
         field, _ = self.field(obj)
         rng = np.random.default_rng(seed)
@@ -205,7 +206,7 @@ class Synthesizer:
         swarm = minimize(energy, initial, lower, upper, GENERATIONS, rng)
         order = np.argsort(swarm.energies)
         best = None
-        for rank in order[:CANDIDATES]:
+        for rank in order[:candidates]:
             x = swarm.positions[rank]
             alpha, gamma, yaw = x[:m], x[m:m + k], float(x[-1])
             grasp = model.final_poses(alpha[None], np.array([1.0]))[0, 0]
@@ -263,10 +264,15 @@ class Synthesizer:
             raise GraspSynthesisError(f"{lead}; best candidates: {detail}")
         grip = min(good, key=lambda g: good[g].energy)
         attempt = good[grip]
-        return self._assemble(obj, grip, attempt, world_obj, target,
-                              {"closing": closing_ms, "closing_cpu": closing_cpu_ms, "sdf": sdf_ms})
+        return self.assemble(obj, grip, attempt, world_obj, target,
+                             {"closing": closing_ms, "closing_cpu": closing_cpu_ms, "sdf": sdf_ms})
 
-    def _assemble(self, obj, grip, attempt, world_obj, target, timings) -> GraspPlan:
+    def assemble(self, obj: GraspObject, grip: str, attempt: _Attempt,
+                 world_obj: np.ndarray | None = None, target=None,
+                 timings: dict[str, float] | None = None) -> GraspPlan:
+        """The whole motion around one closing attempt (reaching, closing, manipulation)."""
+        world_obj = np.eye(4) if world_obj is None else world_obj
+        timings = timings or {}
         model = self.models[grip]
         canon = _yaw_frame(obj, attempt.yaw)
         to_canon = np.linalg.inv(canon)

@@ -1,0 +1,72 @@
+"""The LP feasibility test, Laplacian editing, PSO and the closing model's statistics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from grasp_synthesis.editing import laplacian_edit
+from grasp_synthesis.feasibility import feasibility
+from grasp_synthesis.motion_model import fit_closing_model, resample, time_warp
+from grasp_synthesis.pso import minimize
+
+COM = np.zeros(3)
+
+
+def test_an_antipodal_pinch_holds_and_adjacent_faces_do_not() -> None:
+    opposite = feasibility([[-0.03, 0, 0], [0.03, 0, 0]], [[-1, 0, 0], [1, 0, 0]], COM, 0.1, 0.8)
+    assert opposite.feasible
+    assert opposite.normal_forces.sum() == pytest.approx(0.1 * 9.81 / 0.8, rel=0.02)
+    adjacent = feasibility([[-0.03, 0, 0], [0, 0.03, 0]], [[-1, 0, 0], [0, 1, 0]], COM, 0.1, 0.8)
+    assert not adjacent.feasible
+
+
+def test_too_heavy_or_too_slippery_is_infeasible() -> None:
+    points, normals = [[-0.03, 0, 0], [0.03, 0, 0]], [[-1, 0, 0], [1, 0, 0]]
+    assert not feasibility(points, normals, COM, 3.0, 0.8).feasible   # > 2 x 15 N x mu
+    assert not feasibility(points, normals, COM, 0.1, 0.01).feasible
+    assert feasibility(points, normals, COM, 2.0, 0.8).feasible
+
+
+def test_laplacian_edit_meets_the_boundaries_and_keeps_the_detail() -> None:
+    t = np.linspace(0, 1, 60)[:, None]
+    example = np.hstack([np.sin(3 * t), t ** 2])
+    start, end = example[0] + [0.2, -0.1], example[-1] + [0.3, 0.2]
+    edited = laplacian_edit(example, start, end)
+    np.testing.assert_allclose(edited[0], start, atol=0.02)
+    np.testing.assert_allclose(edited[-1], end, atol=0.02)
+    detail = np.diff(edited, 2, axis=0) - np.diff(example, 2, axis=0)
+    assert np.abs(detail).max() < 0.01
+    assert np.abs(edited - example).max() > 0.15
+
+
+def test_pso_finds_the_minimum_of_a_bowl() -> None:
+    rng = np.random.default_rng(0)
+    target = np.array([0.5, -1.0, 2.0])
+    swarm = minimize(lambda x: np.sum((x - target) ** 2, axis=1), rng.normal(size=(20, 3)),
+                     np.full(3, -3.0), np.full(3, 3.0), 60, rng)
+    np.testing.assert_allclose(swarm.positions[np.argmin(swarm.energies)], target, atol=1e-3)
+
+
+def test_time_warp_recovers_a_known_warp() -> None:
+    t = np.linspace(0, 1, 50)
+    reference = np.stack([np.sin(np.pi * t), t], axis=1)
+    source_times = np.linspace(0, 1, 70) ** 1.5
+    segment = np.stack([np.sin(np.pi * source_times), source_times], axis=1)
+    w = time_warp(reference, segment)
+    assert np.all(np.diff(w) > 0) and w[0] == 0 and w[-1] == pytest.approx(69)
+    assert np.abs(resample(segment, w) - reference).max() < 0.05
+
+
+def test_closing_model_reproduces_its_sequences_and_samples_its_prior() -> None:
+    rng = np.random.default_rng(1)
+    base = np.linspace(0, 1, 40)[:, None] * rng.normal(size=(1, 33))
+    segments = [base[np.round(np.linspace(0, 39, n)).astype(int)] * (1 + 0.1 * k)
+                for k, n in enumerate(rng.integers(30, 50, 12))]
+    model = fit_closing_model("tripod", segments, np.arange(3))
+    assert model.n_alpha >= 1 and model.n_gamma >= 1
+    z = model.sample(rng, 5)
+    motion = model.motion(z[0, :model.n_alpha], z[0, model.n_alpha:])
+    assert motion.shape[1] == 33 and 10 < len(motion) < 120
+    assert np.all(np.isfinite(model.neg_log_prior(z)))
+    assert model.neg_log_prior(np.zeros((1, z.shape[1])))[0] < model.neg_log_prior(np.full((1, z.shape[1]), 3.0))[0]

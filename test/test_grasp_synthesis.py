@@ -1,0 +1,83 @@
+"""Grasp synthesis end to end: a grasp of a new object, the CLI's outputs, impossible requests."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from grasp_synthesis.objects import parse_object_spec
+from grasp_synthesis.plan import GraspSynthesisError
+from grasp_synthesis.synthesis import default_synthesizer, synthesize
+from hand_tracking.model import BONE_NAMES
+from handgrasp.cli import main
+
+
+@pytest.fixture(scope="module")
+def plan():
+    return synthesize(parse_object_spec("cube:0.07"), "spherical", target=(0.05, 0.0, 0.12))
+
+
+def test_the_grasp_of_a_new_cube_is_in_contact_without_penetration_and_holds(plan) -> None:
+    assert plan.lp_feasible
+    assert plan.max_penetration_mm <= 1.0
+    assert plan.max_contact_distance_mm <= 2.0
+    assert [c.bone for c in plan.contacts] == [f"{f}_distal" for f in
+                                               ("thumb", "index", "middle", "ring", "pinky")]
+    # the contacts' bone-frame points land on the surface points at the grasp frame
+    synth = default_synthesizer()
+    end = plan.phase_ends["closing"]
+    transforms = synth.hand.model.bone_transforms(None, None, plan.hand_q[end])
+    for c in plan.contacts:
+        world = transforms[BONE_NAMES.index(c.bone)] @ np.append(c.local_point, 1.0)
+        assert np.linalg.norm(world[:3] - c.surface_point) < 2.5e-3
+
+
+def test_the_motion_reaches_closes_and_carries_the_object_to_the_target(plan) -> None:
+    ends = plan.phase_ends
+    assert 0 < ends["reaching"] < ends["closing"] < ends["manipulation"] == len(plan.times) - 1
+    np.testing.assert_allclose(np.diff(plan.times), 1 / 120)
+    rest = plan.object_poses[: ends["closing"] + 1]
+    np.testing.assert_allclose(rest, np.tile([0, 0, 0, 0, 0, 0, 1.0], (len(rest), 1)), atol=1e-9)
+    np.testing.assert_allclose(plan.object_poses[-1, :3], [0.05, 0.0, 0.12], atol=0.01)
+    # the hand rides with the object: palm minus object position is constant while carrying
+    carry = slice(ends["closing"], None)
+    offset = plan.hand_q[carry, :3] - plan.object_poses[carry, :3]
+    assert np.ptp(offset, axis=0).max() < 1e-6
+    # no jumps between phases: the palm moves < 1 cm per frame
+    assert np.abs(np.diff(plan.hand_q[:, :3], axis=0)).max() < 0.01
+    assert plan.timings_ms["reaching"] < 50 and plan.timings_ms["manipulation"] < 50
+
+
+@pytest.mark.parametrize("spec, grip, mass, words", [
+    ("box:0.3:0.3:0.2", "auto", None, "too large"),
+    ("cube:0.07", "spherical", 8.0, "hold 8 kg"),
+    ("cube:0.07", "fist", None, "unknown grip"),
+])
+def test_impossible_requests_fail_with_the_reason(spec, grip, mass, words) -> None:
+    with pytest.raises(GraspSynthesisError, match=words):
+        synthesize(parse_object_spec(spec, mass=mass), grip)
+
+
+def test_cli_writes_json_bag_and_film_strip(tmp_path) -> None:
+    out = tmp_path / "grasp.json"
+    code = main(["synthesize", "--object", "cube:0.07", "--grip", "spherical", "--json", str(out),
+                 "--bag", str(tmp_path / "bag"), "--png", str(tmp_path / "strip.png")])
+    assert code == 0
+    figures = json.loads(out.read_text())
+    for key in ("closing_ms", "reaching_ms", "manipulation_ms", "grip", "max_penetration_mm",
+                "max_contact_distance_mm", "lp_feasible"):
+        assert key in figures
+    assert (tmp_path / "strip.png").stat().st_size > 10_000
+    from handgrasp.bag import BagReader
+
+    topics = {m.topic for m in BagReader(tmp_path / "bag").messages()}
+    assert topics == {"/grasp/trajectory", "/grasp/object_trajectory", "/grasp/result"}
+
+
+def test_cli_reports_a_bad_mesh(tmp_path) -> None:
+    out = tmp_path / "grasp.json"
+    assert main(["synthesize", "--object", "mesh:/no/such.obj", "--json", str(out)]) == 1
+    figures = json.loads(out.read_text())
+    assert figures["ok"] is False and "no such file" in figures["reason"]
