@@ -7,8 +7,9 @@ the signed distance grid:
 
 Collision vertices are carried rigidly by their dominant bone (their rest position in that
 bone's frame: a few tenths of a millimetre off the blended skin except near joints, which the
-IK and the exact check after the swarm see skinned), grouped by bone with a bounding sphere per
-bone: a bone whose sphere clears the object and the table skips its vertices.
+IK and the exact check after the swarm see skinned), in groups of one bone and one stretch of
+its length with a bounding sphere each: a group whose sphere clears the object and the table
+skips its vertices, so only the skin near the object is looked up.
 
 - E_k (Eq. III.6-7): the mean over frames of pene_i = d [deepest vertex below 0.2 mm] plus the
   deepest penetration in mm (a slope the stepwise penalty lacks), d = 10; the table (z = 0)
@@ -59,8 +60,8 @@ def _skinned(local, bones, weights, rot, trans, i):
 
 @njit(cache=True, parallel=True)
 def _swarm_kernel(poses, yaws, com, table_z, values, origin, inv_h, parents, rest_rot, rest_off,
-                  kinds, axes, bone_dofs, local, bones, weights, collision_local, bone_start,
-                  sphere_centres, sphere_radii, contact_ids, pair_a, pair_b, out, distances):
+                  kinds, axes, bone_dofs, local, bones, weights, collision_local, group_bone,
+                  group_start, sphere_centres, sphere_radii, contact_ids, pair_a, pair_b, out, distances):
     n_particles, n_frames = poses.shape[0], poses.shape[1]
     n_bones, n_dof = parents.shape[0], poses.shape[2]
     n_contacts = contact_ids.shape[0]
@@ -73,18 +74,17 @@ def _swarm_kernel(poses, yaws, com, table_z, values, origin, inv_h, parents, res
             _fk_kernel(poses[p, f], parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot,
                        trans, w_axes, w_orig)
             deepest = 0.0
-            for b in range(n_bones):
-                if bone_start[b] == bone_start[b + 1]:
-                    continue
-                lx, ly, lz = sphere_centres[b, 0], sphere_centres[b, 1], sphere_centres[b, 2]
+            for gi in range(group_bone.shape[0]):
+                b = group_bone[gi]
+                lx, ly, lz = sphere_centres[gi, 0], sphere_centres[gi, 1], sphere_centres[gi, 2]
                 x = rot[b, 0, 0] * lx + rot[b, 0, 1] * ly + rot[b, 0, 2] * lz + trans[b, 0]
                 y = rot[b, 1, 0] * lx + rot[b, 1, 1] * ly + rot[b, 1, 2] * lz + trans[b, 1]
                 z = rot[b, 2, 0] * lx + rot[b, 2, 1] * ly + rot[b, 2, 2] * lz + trans[b, 2]
                 d, _, _, _ = trilinear(values, origin, inv_h, c * x - s * y + com[0],
                                        s * x + c * y + com[1], z + com[2])
-                if d > sphere_radii[b] and z - table_z > sphere_radii[b]:
+                if d > sphere_radii[gi] and z - table_z > sphere_radii[gi]:
                     continue
-                for k in range(bone_start[b], bone_start[b + 1]):
+                for k in range(group_start[gi], group_start[gi + 1]):
                     lx, ly, lz = collision_local[k, 0], collision_local[k, 1], collision_local[k, 2]
                     x = rot[b, 0, 0] * lx + rot[b, 0, 1] * ly + rot[b, 0, 2] * lz + trans[b, 0]
                     y = rot[b, 1, 0] * lx + rot[b, 1, 1] * ly + rot[b, 1, 2] * lz + trans[b, 1]
@@ -131,41 +131,43 @@ def _swarm_kernel(poses, yaws, com, table_z, values, origin, inv_h, parents, res
 
 
 class CollisionSet(NamedTuple):
-    """Collision vertices sorted by dominant bone, with each bone's bounding sphere.
+    """Collision vertices in groups (one bone, one stretch along it), each with its sphere.
 
-    ids (k,), local (k, 3) rest positions in the dominant bone's frame; bone_start
-    (n_bones + 1,): bone b owns rows bone_start[b]:bone_start[b + 1]; centres (n_bones, 3) in
-    the bone frames; radii (n_bones,) metres
+    ids (k,), local (k, 3): the vertices and their rest positions in their dominant bone's
+    frame, ordered by group; group_bone (g,); group_start (g + 1,): group i owns rows
+    group_start[i]:group_start[i + 1]; centres (g, 3) in the bone frames; radii (g,) metres
     """
 
     ids: np.ndarray
     local: np.ndarray
-    bone_start: np.ndarray
+    group_bone: np.ndarray
+    group_start: np.ndarray
     centres: np.ndarray
     radii: np.ndarray
 
 
-#: slack on a bone sphere's radius for skinning blends and bending neighbours (m)
-_SPHERE_SLACK = 0.006
+#: slack on a group sphere's radius for skinning blends (m); length of a group along its bone
+_SPHERE_SLACK, _GROUP_LENGTH = 0.004, 0.02
 
 
 def collision_set(hand, ids: np.ndarray) -> CollisionSet:
-    """Group ``ids`` by dominant bone and fit each bone's sphere at the rest pose."""
+    """Group ``ids`` by dominant bone and stretch along it; fit the spheres at the rest pose."""
     rest = hand.vertices(np.zeros(33))
     transforms = hand.model.bone_transforms(None, None, np.zeros(33))
-    n_bones = len(transforms)
-    ids = np.asarray(ids)[np.argsort(hand.dominant[ids], kind="stable")]
+    ids = np.asarray(ids)
     owner = hand.dominant[ids]
-    start = np.searchsorted(owner, np.arange(n_bones + 1))
     local = np.einsum("kji,kj->ki", transforms[owner, :3, :3], rest[ids] - transforms[owner, :3, 3])
-    centres, radii = np.zeros((n_bones, 3)), np.zeros(n_bones)
-    for b in range(n_bones):
-        mine = local[start[b]:start[b + 1]]
-        if len(mine):
-            centres[b] = mine.mean(axis=0)
-            radii[b] = np.linalg.norm(mine - centres[b], axis=1).max() + _SPHERE_SLACK
-    return CollisionSet(ids.astype(np.int64), np.ascontiguousarray(local), start.astype(np.int64),
-                        centres, radii)
+    stretch = np.floor(local[:, 0] / _GROUP_LENGTH).astype(int)
+    keys = owner * 1000 + (stretch - stretch.min())
+    order = np.argsort(keys, kind="stable")
+    ids, local, owner, keys = ids[order], local[order], owner[order], keys[order]
+    firsts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+    start = np.r_[firsts, len(ids)]
+    centres = np.array([local[a:b].mean(axis=0) for a, b in zip(start[:-1], start[1:])])
+    radii = np.array([np.linalg.norm(local[a:b] - c, axis=1).max() + _SPHERE_SLACK
+                      for a, b, c in zip(start[:-1], start[1:], centres)])
+    return CollisionSet(ids.astype(np.int64), np.ascontiguousarray(local),
+                        owner[firsts].astype(np.int64), start.astype(np.int64), centres, radii)
 
 
 def swarm_terms(poses: np.ndarray, yaws: np.ndarray, com: np.ndarray, table_z: float, field,
@@ -185,8 +187,8 @@ def swarm_terms(poses: np.ndarray, yaws: np.ndarray, com: np.ndarray, table_z: f
     pair_b = np.array([b for _, b in pairs], dtype=np.int64)
     _swarm_kernel(poses, np.asarray(yaws, dtype=float), np.asarray(com, dtype=float),
                   float(table_z), field.values, field.origin, 1.0 / field.spacing, *hand.chain,
-                  hand.local, hand.bones, hand.weights, collision.local, collision.bone_start,
-                  collision.centres, collision.radii, np.asarray(contact_ids, dtype=np.int64), pair_a, pair_b, out, distances)
+                  hand.local, hand.bones, hand.weights, collision.local, collision.group_bone,
+                  collision.group_start, collision.centres, collision.radii, np.asarray(contact_ids, dtype=np.int64), pair_a, pair_b, out, distances)
     return SwarmTerms(out[:, 0], out[:, 1], out[:, 2], out[:, 3], distances)
 
 

@@ -24,6 +24,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from hand_tracking.model import BONE_NAMES
+from hand_tracking.tracking.tracker import single_threaded_blas
 
 from .database.format import load_database
 from .editing import laplacian_edit, nearest_example
@@ -43,8 +44,10 @@ MAX_PENETRATION_MM, MAX_CONTACT_MM = 1.0, 2.0
 #: the widest object the mean hand can span, its smallest horizontal or vertical extent (m)
 MAX_GRASP_WIDTH = 0.14
 #: canonical fractions of the closing phase checked for collision (the last is the grasp)
-CLOSING_FRACTIONS = np.array([0.5, 0.7, 0.85, 1.0])
-SWARM, GENERATIONS, CANDIDATES, AUTO_GRIPS = 32, 24, 6, 3
+CLOSING_FRACTIONS = np.array([0.6, 0.85, 1.0])
+SWARM, GENERATIONS, CANDIDATES, AUTO_GRIPS = 32, 20, 6, 3
+#: a candidate that misses the acceptance by less than this (mm) gets a second IK round
+_RETRY_MM = 4.0
 _LIFT = 0.10
 #: a contact link's pad: its skin within this distance of the annotated contact vertex (m)
 PAD_RADIUS = 0.012
@@ -92,13 +95,14 @@ class Synthesizer:
     """The database, the closing models and the hand, loaded once; a field per object."""
 
     def __init__(self, database=None, models=None):
+        single_threaded_blas()  # its products are tiny: BLAS threads would only wait for cores
         self.db = load_database(database)
         self.models: dict[str, ClosingModel] = load_models(models)
         self.hand: HandGeometry = hand_geometry()
         n = self.hand.local.shape[0]
         tips = np.concatenate([self.hand.bone_vertices(f"{f}_distal")
                                for f in ("thumb", "index", "middle", "ring", "pinky")])
-        self.collision = collision_set(self.hand, np.union1d(np.arange(0, n, 6), tips[::2]))
+        self.collision = collision_set(self.hand, np.union1d(np.arange(0, n, 10), tips[::3]))
         self._fields: dict[str, tuple[SignedDistanceField, float]] = {}
         self._groups: dict[str, list[np.ndarray]] = {}
         self._examples = self._index_examples()
@@ -215,6 +219,11 @@ class Synthesizer:
                 q_obj = refine_grasp(self.hand, q_obj, self.contact_groups(grip), field,
                                      exact=lambda p: exact_signed_distance(obj.mesh, p))
             pen, contact, lp, contacts, reason = self._check(obj, field, model, q_obj)
+            if refine and reason and pen <= _RETRY_MM and contact <= _RETRY_MM:
+                q_obj = refine_grasp(self.hand, q_obj, self.contact_groups(grip), field,
+                                     exact=lambda p: exact_signed_distance(obj.mesh, p),
+                                     iterations=2, exact_iterations=4)
+                pen, contact, lp, contacts, reason = self._check(obj, field, model, q_obj)
             attempt = _Attempt(q_obj, yaw, alpha, gamma, pen, contact, lp, contacts,
                                float(swarm.energies[rank]), reason)
             if not reason:
