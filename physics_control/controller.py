@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy.linalg.lapack import dposv
 from scipy.spatial.transform import Rotation
 
 from .contact_qp import ContactForceQP, QPSolution
@@ -60,13 +59,45 @@ def joint_gains(table: dict[str, tuple[float, float]] = TABLE_III_1) -> tuple[np
 
 def stable_pd(q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray,
               mass_matrix: np.ndarray, kp: np.ndarray, kd: np.ndarray, dt: float) -> np.ndarray:
-    """tau_active: PD toward (q_ref, qd_ref) evaluated at the next step (stable PD)."""
-    spring = -kp * (q + dt * qd - q_ref)
-    damper = -kd * (qd - qd_ref)
-    system = mass_matrix.copy()
-    system.flat[:: len(q) + 1] += dt * kd
-    qdd = dposv(system, spring + damper)[1]  # M + dt Kd is symmetric positive definite
-    return spring + damper - kd * dt * qdd
+    """tau_active: PD toward (q_ref, qd_ref) evaluated at the next step (stable PD):
+    tau = -Kp (q + dt qd - q_ref) - Kd (qd - qd_ref + dt qdd), (M + dt Kd) qdd = the rest."""
+    out = np.empty(len(q))
+    _stable_pd_kernel(q, qd, q_ref, qd_ref, np.ascontiguousarray(mass_matrix), kp, kd, dt, out)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _stable_pd_kernel(q, qd, q_ref, qd_ref, mass, kp, kd, dt, out):
+    n = q.shape[0]
+    a = mass.copy()  # M + dt Kd, symmetric positive definite: Cholesky, then two triangles
+    b = np.empty(n)
+    for i in range(n):
+        a[i, i] += dt * kd[i]
+        b[i] = -kp[i] * (q[i] + dt * qd[i] - q_ref[i]) - kd[i] * (qd[i] - qd_ref[i])
+    for j in range(n):
+        d = a[j, j]
+        for k in range(j):
+            d -= a[j, k] * a[j, k]
+        d = np.sqrt(d)
+        a[j, j] = d
+        for i in range(j + 1, n):
+            v = a[i, j]
+            for k in range(j):
+                v -= a[i, k] * a[j, k]
+            a[i, j] = v / d
+    y = np.empty(n)
+    for i in range(n):
+        v = b[i]
+        for k in range(i):
+            v -= a[i, k] * y[k]
+        y[i] = v / a[i, i]
+    for i in range(n - 1, -1, -1):
+        v = y[i]
+        for k in range(i + 1, n):
+            v -= a[k, i] * y[k]
+        y[i] = v / a[i, i]
+    for i in range(n):
+        out[i] = b[i] - kd[i] * dt * y[i]
 
 
 @dataclass

@@ -86,3 +86,16 @@ def test_unknown_controller_is_refused() -> None:
 
     with pytest.raises(ValueError, match="controller must be one of"):
         GraspController("pid", 1e-3, 0.5, 0.05, 16)
+
+
+def test_stable_pd_solves_the_implicit_step_exactly() -> None:
+    rng = np.random.default_rng(7)
+    root = rng.normal(size=(33, 33))
+    mass = root @ root.T + 33 * np.eye(33)
+    q, qd, q_ref, qd_ref = rng.normal(size=(4, 33))
+    kp, kd = joint_gains()
+    dt = 1e-3
+    tau = stable_pd(q, qd, q_ref, qd_ref, mass, kp, kd, dt)
+    spring_damper = -kp * (q + dt * qd - q_ref) - kd * (qd - qd_ref)
+    qdd = np.linalg.solve(mass + np.diag(dt * kd), spring_damper)
+    assert np.allclose(tau, spring_damper - kd * dt * qdd)
