@@ -36,6 +36,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--controller", choices=MODES, default="full")
     parser.add_argument("--object-gains", type=float, nargs=2, metavar=("KP", "KD"),
                         help="virtual-force gains per unit mass/inertia (default Table III.1: 5 0.5)")
+    parser.add_argument("--grip-floor", type=float, default=None, metavar="WEIGHTS",
+                        help="least normal force per contact patch in object weights "
+                             "(default physics_control.episode.GRIP_FLOOR; 0: the paper's QP)")
+    parser.add_argument("--friction-margin", type=float, default=None, metavar="FRACTION",
+                        help="the QP's friction as a fraction of the object's "
+                             "(default physics_control.episode.FRICTION_MARGIN)")
     parser.add_argument("--tests", default="lift,hold6,balls,pulses,mass,friction",
                         help=f"comma-separated, of {','.join(TESTS)}")
     parser.add_argument("--json", type=Path, metavar="OUT.json", help="write the report here")
@@ -82,7 +88,7 @@ def main(args: argparse.Namespace) -> int:
         try:
             plan = make_plan(spec, args.grip, args.plan, args.mass, args.friction)
             report = evaluate(plan, args.controller, tests if single else ("lift",),
-                              table=_gains(args.object_gains),
+                              table=_gains(args.object_gains), **_qp_options(args),
                               on_world=_snapshot_writer(args.snapshots, spec),
                               progress=(lambda label: print(f"  {label}", file=sys.stderr))
                               if single else None)
@@ -113,6 +119,11 @@ def _gains(object_gains: list[float] | None) -> dict[str, tuple[float, float]]:
     if object_gains is not None:
         table["object_translate"] = table["object_rotate"] = tuple(object_gains)
     return table
+
+
+def _qp_options(args: argparse.Namespace) -> dict[str, float]:
+    options = {"grip_floor": args.grip_floor, "friction_margin": args.friction_margin}
+    return {k: v for k, v in options.items() if v is not None}
 
 
 def _set_summary(reports: list[dict], controller: str) -> dict:

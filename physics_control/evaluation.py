@@ -22,7 +22,7 @@ from grasp_synthesis.plan import FPS, GraspPlan
 
 from .contact_qp import cone_edges
 from .controller import TABLE_III_1
-from .episode import Episode, EpisodeResult, Event
+from .episode import FRICTION_MARGIN, GRIP_FLOOR, Episode, EpisodeResult, Event
 from .options import TESTS
 from .reference import build_reference
 from .world import GRAVITY, SimWorld
@@ -167,6 +167,8 @@ class Evaluator:
     plan: GraspPlan
     mode: str = "full"
     table: dict[str, tuple[float, float]] = field(default_factory=lambda: dict(TABLE_III_1))
+    friction_margin: float = FRICTION_MARGIN
+    grip_floor: float = GRIP_FLOOR
     dt: float = 1e-3
     progress: Callable[[str], None] | None = None
     on_world: Callable[[SimWorld, str], None] | None = None
@@ -181,7 +183,7 @@ class Evaluator:
             reference=None, label: str = "") -> dict:
         obj = self.plan.object if obj is None else obj
         episode = Episode(self.reference if reference is None else reference, obj, self.mode,
-                          table=self.table)
+                          self.friction_margin, self.grip_floor, self.table)
         try:
             result = episode.run(events)
             if self.on_world is not None and label:
@@ -258,6 +260,7 @@ def evaluate(plan: GraspPlan, mode: str = "full", tests: tuple[str, ...] = TESTS
     obj = plan.object
     report: dict = {"object": obj.spec, "grip": plan.grip, "controller": mode,
                     "object_gains": ev.table["object_translate"] + ev.table["object_rotate"],
+                    "friction_margin": ev.friction_margin, "grip_floor": ev.grip_floor,
                     "mass_kg": obj.mass, "friction": obj.friction, "tests": {}}
     for test in tests:
         report["tests"][test] = getattr(ev, "lift_test" if test == "lift" else test)()
