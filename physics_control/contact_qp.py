@@ -149,10 +149,12 @@ class ContactForceQP:
         self._lam_rows = slice(6, 6 + k * m)
 
     def solve(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray,
-              target_force: np.ndarray, target_torque: np.ndarray) -> QPSolution:
+              target_force: np.ndarray, target_torque: np.ndarray,
+              floors: np.ndarray | None = None) -> QPSolution:
         """Contact forces for the patches ``active`` (slots,) bool with COPs ``points`` (slots, 3)
         relative to the COM and inward unit ``normals`` (slots, 3): the net force should be
         ``target_force`` (f_v - G) and the net torque ``target_torque`` (tau_v).
+        ``floors`` (slots,): each patch's least normal force (default ``min_normal``).
 
         The wrench map (A's values; changing them refactors the KKT system) is refreshed only
         when the active set changes or a patch moved more than ``refresh_distance`` / turned
@@ -165,6 +167,10 @@ class ContactForceQP:
                                           self._normals, self.refresh_distance**2,
                                           np.cos(self.refresh_angle)):
             self._refresh(active, points, normals)
+        floors = np.where(active, self.min_normal if floors is None else floors, 0.0)
+        if not np.array_equal(floors, self._lower[self._normal_rows]):
+            self._lower[self._normal_rows] = floors
+            self._ext.update_data_vec(q=None, l=self._lower, u=None)
         self._q[self._w] = -2 * self._w_weights * np.concatenate([target_force, target_torque])
         # the extension's solver object: osqp.OSQP's wrappers around these two calls rebuild
         # an info namespace and warn on every solve, costing more than the solve itself
@@ -194,7 +200,6 @@ class ContactForceQP:
         bound = np.where(active, _INF, 0.0)  # patches out of contact carry nothing
         self._upper[self._lam_rows] = np.repeat(bound, m)
         self._lower[self._l_rows], self._upper[self._l_rows] = -bound, bound
-        self._lower[self._normal_rows] = np.where(active, self.min_normal, 0.0)
         self._ext.update_data_vec(q=None, l=self._lower, u=self._upper)
         self._gens = gens
         self._active, self._points, self._normals = active.copy(), points.copy(), normals.copy()

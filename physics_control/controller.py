@@ -38,6 +38,7 @@ TABLE_III_1: dict[str, tuple[float, float]] = {
     "pinky1": (4.0, 0.4), "pinky2": (3.0, 0.1), "pinky3": (2.0, 0.1),
     "object_translate": (5.0, 0.5), "object_rotate": (5.0, 0.5),
 }
+_TRANSVERSE = 0.7  # |cos| between a patch normal and gravity below which it squeezes across
 _JOINT_RANK = {"tm": 1, "mcp": 1, "pip": 2, "dip": 3, "ip": 3}
 
 
@@ -201,6 +202,7 @@ class GraspController:
         self.mode, self.dt = mode, dt
         self.kp, self.kd = joint_gains(table)
         self.object_gains = table["object_translate"] + table["object_rotate"]
+        self.min_normal = min_normal
         self.qp = (ContactForceQP(slots, mu, object_size, min_normal=min_normal)
                    if mode == "full" else None)
         self.last_qp: QPSolution | None = None
@@ -208,10 +210,17 @@ class GraspController:
     def active(self, q, qd, q_ref, qd_ref, mass_matrix) -> np.ndarray:
         return stable_pd(q, qd, q_ref, qd_ref, mass_matrix, self.kp, self.kd, self.dt)
 
+    def _floors(self, normals: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+        """The grip floor applies to patches that squeeze across gravity (|n . g^| < 0.7):
+        pressing harder on top of the object or under it only loads the other contacts."""
+        g = gravity / max(float(np.linalg.norm(gravity)), 1e-9)
+        return np.where(np.abs(normals @ g) < _TRANSVERSE, self.min_normal, 0.0)
+
     def contact_forces(self, active: np.ndarray, points_rel: np.ndarray, normals: np.ndarray,
                        ref: ObjectTarget, now: ObjectTarget, mass: float, inertia_world: np.ndarray,
                        gravity: np.ndarray) -> QPSolution:
         """The QP's forces for the patches (COPs relative to the COM) realising Eq. III.22."""
         force, torque = virtual_wrench(ref, now, mass, inertia_world, self.object_gains)
-        self.last_qp = self.qp.solve(active, points_rel, normals, force - mass * gravity, torque)
+        self.last_qp = self.qp.solve(active, points_rel, normals, force - mass * gravity, torque,
+                                     self._floors(normals, gravity))
         return self.last_qp

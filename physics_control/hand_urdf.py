@@ -48,6 +48,7 @@ _PALM_BONES = ("palm", "index_metacarpal", "middle_metacarpal", "ring_metacarpal
                "pinky_metacarpal")
 _EFFORT, _VELOCITY = 50.0, 50.0
 _PALM_FACES = 60
+_HEEL_X = 0.03  # m along the palm from the wrist: the heel of the palm, below the metacarpals
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,8 @@ class HandDescription:
     link_bones  : bone of each phalanx link (BONE_NAMES), the palm first
     link_masses : kg per entry of ``link_bones``
     capsules    : bone name -> capsule in that bone's frame
-    palm_hull   : convex hull of the palm in the palm frame
+    palm_hull   : convex hull of the carpal part of the palm, palm frame (the metacarpals are
+                  capsules in ``capsules``)
     """
 
     link_bones: tuple[str, ...]
@@ -146,6 +148,17 @@ def _joint(name: str, kind: str, parent: str, child: str, axis, origin: np.ndarr
             f'<axis xyz="{_xyz(axis)}"/>{limit}<dynamics damping="0" friction="0"/></joint>')
 
 
+def _capsule(capsule: Capsule, frame: np.ndarray) -> str:
+    """Collision + visual capsule along the local x of ``frame`` (4, 4, in the link frame)."""
+    along_x = np.eye(4)
+    along_x[:3, :3] = trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0])[:3, :3]
+    along_x[:3, 3] = [(capsule.x0 + capsule.x1) / 2, 0, 0]
+    pose = frame @ along_x
+    return _shape(f'<origin xyz="{_xyz(pose[:3, 3])}" rpy="{_xyz(_rpy(pose[:3, :3]))}"/><geometry>'
+                  f'<capsule radius="{capsule.radius:.6g}" length="{capsule.x1 - capsule.x0:.6g}"/>'
+                  '</geometry>')
+
+
 def _shape(geometry: str) -> str:
     """The same geometry as collision and as visual (for snapshots), skin coloured."""
     return (f'<collision>{geometry}</collision><visual>{geometry}<material name="skin">'
@@ -171,13 +184,24 @@ def describe_hand(model: HandModel | None = None, palm_mesh_file: str = "palm.ob
         inv = np.linalg.inv(world[BONE_NAMES.index(bone)])
         return points @ inv[:3, :3].T + inv[:3, 3]
 
+    # mass and inertia: the hull of the palm and metacarpal vertices; collision: the hull of its
+    # heel (x < _HEEL_X) plus a capsule per metacarpal, which keeps the hollow of the palm that
+    # a single hull fills (by ~7 mm at a synthesized power grasp)
     palm_ids = np.isin(dominant, [BONE_NAMES.index(b) for b in _PALM_BONES])
-    hull = trimesh.convex.convex_hull(np.round(local("palm", vertices[palm_ids]), 6))
-    # a hull of ~30 vertices (quadric decimation, then the hull again) keeps 98 % of the volume
-    # and the bounds within 0.5 mm, and costs pybullet's collision tests a fraction of ~150
-    decimated = hull.simplify_quadric_decimation(face_count=_PALM_FACES)
+    body = trimesh.convex.convex_hull(np.round(local("palm", vertices[palm_ids]), 6))
+    palm_mass = float(body.volume * DENSITY)
+    in_palm = local("palm", vertices[palm_ids])
+    carpal = trimesh.convex.convex_hull(np.round(in_palm[in_palm[:, 0] < _HEEL_X], 6))
+    # ~30 vertices (quadric decimation, then the hull again) keep 98 % of the volume and the
+    # bounds within 0.5 mm, at a fraction of pybullet's collision cost for ~150
+    decimated = carpal.simplify_quadric_decimation(face_count=_PALM_FACES)
     hull = trimesh.convex.convex_hull(np.round(decimated.vertices, 6))
-    palm_mass = float(hull.volume * DENSITY)
+    metacarpals = []
+    for bone in _PALM_BONES[1:]:
+        index = BONE_NAMES.index(bone)
+        capsule = _fit_capsule(local(bone, vertices[dominant == index]), float(lengths[index]))
+        origin = np.linalg.inv(world[0]) @ world[index]
+        metacarpals.append((capsule, origin))
     parts = ['<?xml version="1.0"?>', '<robot name="handgrasp_hand">',
              '<link name="base">' + _inertial(0.0, np.zeros(3), np.zeros(3)) + '</link>']
     parent = "base"
@@ -188,10 +212,13 @@ def describe_hand(model: HandModel | None = None, palm_mesh_file: str = "palm.ob
         if child != "palm":
             parts.append(_dummy_link(child))
         parent = child
-    palm_inertia = np.clip(np.diag(hull.moment_inertia) * DENSITY, 1e-7, None)
-    parts.append(f'<link name="palm">{_inertial(palm_mass, hull.center_mass, palm_inertia)}'
-                 + _shape(f'<origin xyz="0 0 0" rpy="0 0 0"/><geometry><mesh filename='
-                        f'"{palm_mesh_file}"/></geometry>') + '</link>')
+    palm_inertia = np.clip(np.diag(body.moment_inertia) * DENSITY, 1e-7, None)
+    shapes = _shape(f'<origin xyz="0 0 0" rpy="0 0 0"/><geometry><mesh filename='
+                    f'"{palm_mesh_file}"/></geometry>')
+    for capsule, origin in metacarpals:
+        shapes += _capsule(capsule, origin)
+    parts.append(f'<link name="palm">{_inertial(palm_mass, body.center_mass, palm_inertia)}'
+                 f'{shapes}</link>')
     bones, masses, capsules = ["palm"], [palm_mass], {}
     for bone in _movable_bones():
         index = BONE_NAMES.index(bone)
@@ -212,11 +239,10 @@ def describe_hand(model: HandModel | None = None, palm_mesh_file: str = "palm.ob
                 parts.append(_dummy_link(child))
             chain_parent = child
         com, diag = _inertia_capsule(capsule, mass)
-        length = capsule.x1 - capsule.x0
-        parts.append(f'<link name="{bone}">{_inertial(mass, com, diag)}' + _shape(
-            f'<origin xyz="{_xyz(com)}" rpy="0 1.5707963 0"/><geometry><capsule '
-            f'radius="{capsule.radius:.6g}" length="{length:.6g}"/></geometry>') + '</link>')
+        parts.append(f'<link name="{bone}">{_inertial(mass, com, diag)}'
+                     f'{_capsule(capsule, np.eye(4))}</link>')
     parts.append("</robot>")
+    capsules.update({bone: c for bone, (c, _) in zip(_PALM_BONES[1:], metacarpals)})
     return HandDescription(tuple(bones), tuple(masses), capsules, hull, "\n".join(parts) + "\n",
                            _obj_text(hull))
 

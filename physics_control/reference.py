@@ -67,7 +67,7 @@ def build_reference(plan: GraspPlan, dt: float = 1e-3) -> Reference:
     mount = RootMount.for_rotvecs(hand_q[:, :3], hand_q[:, 3:6])
     joints = np.hstack([mount.to_joints(hand_q[:, :3], hand_q[:, 3:6]),
                         np.clip(hand_q[:, 6:], POSE_33.lower[6:], POSE_33.upper[6:])])
-    t = np.arange(int(np.floor(times[-1] / dt + 1e-9)) + 1) * dt
+    t = np.minimum(np.arange(int(np.floor(times[-1] / dt + 1e-9)) + 1) * dt, times[-1])
     q = np.column_stack([np.interp(t, times, column) for column in joints.T])
     positions = np.column_stack([np.interp(t, times, c) for c in plan.object_poses[:, :3].T])
     rotations = Slerp(times, Rotation.from_quat(plan.object_poses[:, 3:]))(t)

@@ -40,7 +40,7 @@ def test_limits_and_masses(hand) -> None:
     assert all(m > 0 for m in description.link_masses)
     assert 0.15 < sum(description.link_masses) < 0.6  # an adult hand weighs ~0.4 kg
     for capsule in description.capsules.values():
-        assert 0.004 < capsule.radius < 0.015 and capsule.x1 > capsule.x0
+        assert 0.004 < capsule.radius < 0.02 and capsule.x1 > capsule.x0
 
 
 def test_inverse_dynamics_works_and_carries_the_hand(hand) -> None:
