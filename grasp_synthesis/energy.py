@@ -22,7 +22,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba
 import numpy as np
 from numba import njit, prange
 
@@ -188,10 +187,6 @@ def swarm_terms(poses: np.ndarray, yaws: np.ndarray, com: np.ndarray, table_z: f
     _swarm_kernel(poses, np.asarray(yaws, dtype=float), np.asarray(com, dtype=float),
                   float(table_z), field.values, field.origin, 1.0 / field.spacing, *hand.chain,
                   hand.local, hand.bones, hand.weights, collision.local, collision.group_bone,
-                  collision.group_start, collision.centres, collision.radii, np.asarray(contact_ids, dtype=np.int64), pair_a, pair_b, out, distances)
+                  collision.group_start, collision.centres, collision.radii,
+                  np.asarray(contact_ids, dtype=np.int64), pair_a, pair_b, out, distances)
     return SwarmTerms(out[:, 0], out[:, 1], out[:, 2], out[:, 3], distances)
-
-
-def set_threads(n: int) -> None:
-    """Threads the swarm kernel may use (the machine is shared)."""
-    numba.set_num_threads(max(1, min(n, numba.config.NUMBA_NUM_THREADS)))

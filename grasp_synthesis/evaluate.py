@@ -118,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("out/grasp_quality"))
     parser.add_argument("--ablation", action="store_true")
     parser.add_argument("--ablation-grips", nargs="+", default=["spherical", "tripod", "all_but_index"])
+    parser.add_argument("--ablation-objects", nargs="+", help="default: --objects")
+    parser.add_argument("--ablation-seeds", type=int, default=2)
     parser.add_argument("--physics", action="store_true", help="ablation: also the physics lift test")
     parser.add_argument("--skip-quality", action="store_true")
     args = parser.parse_args(argv)
@@ -132,9 +134,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{all(r['penetration_mm'] <= 1 for r in ok)}, contacts <= 2 mm "
               f"{all(r['contact_mm'] <= 2 for r in ok)}, LP feasible {all(r['lp_feasible'] for r in ok)}")
     if args.ablation:
-        summary = ablation(args.objects, args.ablation_grips, physics=args.physics)
-        (args.out / "ablation.json").write_text(json.dumps(summary, indent=1))
-        (args.out / "ablation.md").write_text(_ablation_markdown(summary) + "\n")
+        summary = ablation(args.ablation_objects or args.objects, args.ablation_grips,
+                           args.ablation_seeds, args.physics)
+        name = "ablation_physics" if args.physics else "ablation"
+        (args.out / f"{name}.json").write_text(json.dumps(summary, indent=1))
+        (args.out / f"{name}.md").write_text(_ablation_markdown(summary) + "\n")
         print(_ablation_markdown(summary))
     return 0
 

@@ -27,7 +27,6 @@ class GripMode:
     contact_bones: tuple[str, ...]
     antagonists: tuple[tuple[str, str], ...]
     elevation_deg: float
-    palm_contact: bool = False
     rest_posture: str = "tucked"  # the fingers that do not close: "tucked", "relaxed", "straight"
     spread: float = 0.0            # extra abduction of the closing fingers (rad)
     thumb: str = "oppose"          # thumb synergy: "oppose" (pad to the finger pads) or "wrap"
@@ -41,7 +40,7 @@ _TIPS = {f: f"{f}_distal" for f in FINGERS}
 GRIPS: dict[str, GripMode] = {g.name: g for g in (
     GripMode("power", FINGERS, ("palm",) + tuple(_TIPS.values()),
              _pairs("palm", ("index_distal", "middle_distal")) + (("thumb_distal", "ring_distal"),),
-             0.0, palm_contact=True, thumb="wrap"),
+             0.0, thumb="wrap"),
     GripMode("spherical", FINGERS, tuple(_TIPS.values()),
              _pairs("thumb_distal", ("index_distal", "middle_distal", "ring_distal", "pinky_distal")),
              90.0, spread=0.15),
@@ -52,11 +51,11 @@ GRIPS: dict[str, GripMode] = {g.name: g for g in (
     GripMode("tripod", ("thumb", "index", "middle"), ("thumb_distal", "index_distal", "middle_distal"),
              _pairs("thumb_distal", ("index_distal", "middle_distal")), 90.0, rest_posture="relaxed"),
     GripMode("lateral", ("thumb",), ("thumb_distal", "index_middle"),
-             (("thumb_distal", "index_middle"),), 90.0, rest_posture="tucked", thumb="wrap"),
+             (("thumb_distal", "index_middle"),), 90.0, rest_posture="relaxed", thumb="wrap"),
     GripMode("hook", ("index", "middle", "ring", "pinky"),
              ("palm", "index_distal", "middle_distal", "ring_distal", "pinky_distal"),
              _pairs("palm", ("index_distal", "middle_distal", "ring_distal")), 0.0,
-             palm_contact=True, rest_posture="straight"),
+             rest_posture="straight"),
     GripMode("disk", FINGERS, tuple(_TIPS.values()),
              _pairs("thumb_distal", ("index_distal", "middle_distal", "ring_distal", "pinky_distal")),
              90.0, spread=0.3),
@@ -72,13 +71,6 @@ GRIPS: dict[str, GripMode] = {g.name: g for g in (
 def antagonist_indices(grip: GripMode) -> list[tuple[int, int]]:
     """The grip's antagonist pairs as index pairs into its ``contact_bones``."""
     return [(grip.contact_bones.index(a), grip.contact_bones.index(b)) for a, b in grip.antagonists]
-
-
-def grip_mode(name: str) -> GripMode:
-    """The grip called ``name``; ValueError listing the known ones otherwise."""
-    if name not in GRIPS:
-        raise ValueError(f"unknown grip mode {name!r}; known: {', '.join(GRIPS)}")
-    return GRIPS[name]
 
 
 # Finger synergies: joint values at closure s = 0 (open, before the aperture) and s = 1.

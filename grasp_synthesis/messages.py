@@ -13,7 +13,8 @@ from handgrasp.convert import stamp_from_ns
 from .plan import GraspPlan
 
 #: topics of the synthesizer's outputs, and their message types
-TRAJECTORY_TOPIC, OBJECT_TOPIC, RESULT_TOPIC = "/grasp/trajectory", "/grasp/object_trajectory", "/grasp/result"
+TRAJECTORY_TOPIC, OBJECT_TOPIC = "/grasp/trajectory", "/grasp/object_trajectory"
+RESULT_TOPIC = "/grasp/result"
 OUTPUT_TYPES = {TRAJECTORY_TOPIC: "trajectory_msgs/msg/JointTrajectory",
                 OBJECT_TOPIC: "nav_msgs/msg/Path", RESULT_TOPIC: "std_msgs/msg/String"}
 WORLD_FRAME = "world"

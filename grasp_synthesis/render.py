@@ -28,7 +28,6 @@ def film_strip(path: Path | str, hand_q: np.ndarray, object_mesh: trimesh.Trimes
     """Write a PNG of ``frames`` of a world-frame motion (hand_q (T, 33), object_poses (T, 7))."""
     geometry = hand_geometry()
     fig = plt.figure(figsize=(3.2 * len(frames), 3.4), dpi=100)
-    centre = (object_poses[frames[0], :3] + object_mesh.centroid)
     for n, t in enumerate(frames):
         ax = fig.add_subplot(1, len(frames), n + 1, projection="3d")
         v = geometry.vertices(hand_q[t])
@@ -37,10 +36,13 @@ def film_strip(path: Path | str, hand_q: np.ndarray, object_mesh: trimesh.Trimes
         o = trimesh.transform_points(object_mesh.vertices, _pose_matrix(object_poses[t]))
         ax.plot_trisurf(o[:, 0], o[:, 1], o[:, 2], triangles=object_mesh.faces,
                         color=(0.35, 0.55, 0.85), linewidth=0, antialiased=False, shade=True)
-        half = 0.16
+        both = np.vstack([v, o])  # a cube around hand and object, standing on the table
+        centre = (both.min(axis=0) + both.max(axis=0)) / 2
+        half = max(0.1, float((both.max(axis=0) - both.min(axis=0)).max()) / 2)
         ax.set_xlim(centre[0] - half, centre[0] + half)
         ax.set_ylim(centre[1] - half, centre[1] + half)
-        ax.set_zlim(max(0.0, centre[2] - half), max(0.0, centre[2] - half) + 2 * half)
+        bottom = max(0.0, centre[2] - half)
+        ax.set_zlim(bottom, bottom + 2 * half)
         ax.set_box_aspect((1, 1, 1))
         ax.view_init(*view)
         ax.set_axis_off()

@@ -68,3 +68,48 @@ def test_grid_gradient_is_the_outward_normal_of_a_cube_face() -> None:
     np.testing.assert_allclose(values[:, 0], [0.0005, 0.002], atol=2e-4)
     np.testing.assert_allclose(values[0, 1:], [1, 0, 0], atol=0.05)
     np.testing.assert_allclose(values[1, 1:], [0, 0, 1], atol=0.05)
+
+
+def test_swarm_kernel_matches_a_numpy_reference() -> None:
+    from scipy.spatial.transform import Rotation
+
+    from grasp_synthesis.energy import PENALTY, PENETRATION_TOLERANCE, collision_set, swarm_terms
+    from grasp_synthesis.grips import GRIPS, antagonist_indices, posture
+    from grasp_synthesis.hand import hand_geometry, with_palm
+    from grasp_synthesis.quality import grasp_quality
+
+    hand = hand_geometry()
+    obj = parse_object_spec("cube:0.06")
+    field = SignedDistanceField.from_mesh(obj.mesh)
+    collision = collision_set(hand, np.arange(0, hand.local.shape[0], 10))
+    grip = GRIPS["tripod"]
+    contact_ids = np.array([hand.bone_vertices(b)[0] for b in grip.contact_bones])
+    pairs = antagonist_indices(grip)
+    rng = np.random.default_rng(3)
+    poses, yaws = [], rng.uniform(-1, 1, 3)
+    for k in range(3):  # palm down over the cube, lower and lower: from clear to penetrating
+        frame = np.eye(4)
+        frame[:3, :3] = Rotation.from_rotvec([np.pi, 0, 0]).as_matrix()
+        frame[:3, 3] = [-0.07, 0.0, 0.05 - 0.02 * k]
+        q = with_palm(posture(grip, {"thumb": 0.5, "index": 0.5, "middle": 0.5}), frame)
+        poses.append([q, q])
+    poses = np.array(poses)
+    com = obj.center_of_mass
+    terms = swarm_terms(poses, yaws, com, -com[2], field, hand, collision, contact_ids, pairs)
+    for p in range(3):
+        turn = Rotation.from_rotvec([0, 0, yaws[p]]).as_matrix()
+        transforms = hand.model.bone_transforms(None, None, poses[p, -1])
+        owners = hand.dominant[collision.ids]
+        rigid = np.einsum("kij,kj->ki", transforms[owners, :3, :3], collision.local) + transforms[owners, :3, 3]
+        depth = max(0.0, float(-field(rigid @ turn.T + com).min()), float(-(rigid[:, 2] + com[2]).min()))
+        expected = (PENALTY if depth > PENETRATION_TOLERANCE else 0.0) + 1000 * depth
+        assert terms.collision[p] == pytest.approx(expected, abs=0.05)  # culling only skips clear skin
+        points = hand.points(poses[p, -1], contact_ids)
+        values = field.with_gradient(points @ turn.T + com)
+        normals = values[:, 1:] / np.linalg.norm(values[:, 1:], axis=1, keepdims=True)
+        surface = points @ turn.T + com - values[:, :1] * normals
+        e1, e2 = grasp_quality(points, surface, normals, pairs, np.zeros(3))
+        assert terms.contact[p] == pytest.approx(1000 * np.abs(values[:, 0]).sum(), rel=1e-6)
+        assert terms.centroid[p] == pytest.approx(e1, rel=1e-6)
+        assert terms.cones[p] == pytest.approx(e2, rel=1e-5)
+    assert terms.collision[0] < PENALTY <= terms.collision[2]

@@ -69,4 +69,5 @@ def test_closing_model_reproduces_its_sequences_and_samples_its_prior() -> None:
     motion = model.motion(z[0, :model.n_alpha], z[0, model.n_alpha:])
     assert motion.shape[1] == 33 and 10 < len(motion) < 120
     assert np.all(np.isfinite(model.neg_log_prior(z)))
-    assert model.neg_log_prior(np.zeros((1, z.shape[1])))[0] < model.neg_log_prior(np.full((1, z.shape[1]), 3.0))[0]
+    centre, far = np.zeros((1, z.shape[1])), np.full((1, z.shape[1]), 3.0)
+    assert model.neg_log_prior(centre)[0] < model.neg_log_prior(far)[0]

@@ -32,6 +32,8 @@ _RETREAT = 0.05  # pre-grasp: palm this far back along the approach (m)
 _SIDE_HEIGHT = 0.075  # lowest grip centre of a side grasp: the little finger clears the table
 _MAX_STAND_OFF, _MAX_GAP = 0.12, 0.003  # farthest grip centre below the palm; contact gap (m)
 _EXTRA_STAND_OFF = np.array([0.0, 0.006, 0.012])  # stand-offs tried past the first free one (m)
+#: sideways offsets of the grip centre (m); the key grip holds the object beside the index
+_LATERAL_OFFSETS = {"": (-0.02, 0.0, 0.02, 0.04), "lateral": (0.03, 0.045, 0.06, 0.075)}
 _TWISTS = np.radians([-40.0, -20.0, 0.0, 20.0, 40.0])  # hand turns about the palm normal
 
 
@@ -215,7 +217,7 @@ def find_grasp(obj: GraspObject, field: SignedDistanceField, hand: HandGeometry,
     for twist in _TWISTS:
         rot = _hand_rotation(grip, variation) @ Rotation.from_rotvec([0, 0, twist]).as_matrix()
         for along in np.linspace(0.02, 0.11, 6):
-            for lateral in (-0.02, 0.0, 0.02, 0.04):
+            for lateral in _LATERAL_OFFSETS.get(grip.name, _LATERAL_OFFSETS[""]):
                 offset = np.array([along, lateral, 0.0])
                 free = _free_stand_off(scene, grip, rot, centre, offset, variation.aperture)
                 if free is None:
