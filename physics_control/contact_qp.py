@@ -25,6 +25,9 @@ from numba import njit
 import scipy.sparse as sp
 
 _INF = 1e30  # OSQP's infinity
+#: lever (m) of a patch's torsional friction: |l_k| <= TORSION_RADIUS x normal force (a soft
+#: finger pad; the simulation gives the hand the same spinning friction)
+TORSION_RADIUS = 0.005
 #: Eq. III.23 weights alpha_1..4 (the paper's values)
 ALPHAS = (1.0, 1.0, 0.1, 0.1)
 
@@ -58,7 +61,7 @@ class ContactForceQP:
     """Eq. III.23 for up to ``slots`` patches; :meth:`solve` updates the problem and solves."""
 
     def __init__(self, slots: int, mu: float, length: float, edges: int = 4,
-                 torsion_radius: float = 0.005, alphas: tuple[float, ...] = ALPHAS,
+                 torsion_radius: float = TORSION_RADIUS, alphas: tuple[float, ...] = ALPHAS,
                  min_normal: float = 0.0) -> None:
         if not (slots > 0 and mu > 0 and length > 0 and edges >= 3):
             raise ValueError("need slots > 0, mu > 0, length > 0 and edges >= 3")

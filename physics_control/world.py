@@ -17,6 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from grasp_synthesis.objects import GraspObject
 
+from .contact_qp import TORSION_RADIUS
 from .hand_urdf import LINK_BONES, URDF_JOINTS, write_hand_urdf
 from .root import RootMount
 from .rotations import quaternion_matrix, quaternion_multiply
@@ -25,6 +26,9 @@ from .rotations import quaternion_matrix, quaternion_multiply
 GRAVITY = 9.81
 #: Coulomb friction of the hand's skin (pybullet multiplies the two bodies' coefficients)
 HAND_FRICTION = 1.0
+#: torsional friction of the soft finger pads, m: the QP's torsion lever (Bullet combines it
+#: with the object's friction coefficient)
+PAD_TORSION = TORSION_RADIUS
 
 
 @dataclass
@@ -88,7 +92,8 @@ class SimWorld:
                                     forces=[0.0] * len(self.joints), physicsClientId=c)
         for link in [-1] + self.joints:
             p.changeDynamics(self.hand, link, lateralFriction=HAND_FRICTION, linearDamping=0.0,
-                             angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
+                             angularDamping=0.0, jointDamping=0.0,
+                             spinningFriction=PAD_TORSION, physicsClientId=c)
         self._zeros = [0.0] * len(self.joints)
         self._slot = {int(link): k for k, link in enumerate(self.links)}
         self.body = self._load_object(obj)
