@@ -37,7 +37,7 @@ setup(
         *share_files("msg_defs"),
         *share_files("bags"),
     ],
-    package_data={"hand_tracking": ["data/*.npz"]},
+    package_data={"hand_tracking": ["data/*.npz"], "grasp_synthesis": ["data/*.npz"]},
     install_requires=REQUIREMENTS,
     zip_safe=True,
     maintainer="handgrasp developers",
