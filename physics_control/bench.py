@@ -68,9 +68,10 @@ def run(args: argparse.Namespace) -> BenchResult:
     step_ms = sum(result.stage_ms.values())
     rows = [[name, ms] for name, ms in result.stage_ms.items()] + [["whole step", step_ms]]
     out = io.StringIO()
+    stopped = result.diverged or result.dropped
     out.write(f"{args.object}, {args.plan} plan, {reference.steps} steps of 1 ms "
               f"({len(result.qp_solves_ms)} with the QP, {refreshes} wrench-map refreshes)"
-              f"{'; ' + (result.diverged or result.dropped) if result.diverged or result.dropped else ''}\n")
+              f"{'; ' + stopped if stopped else ''}\n")
     out.write(format_table(["stage (CPU ms per step)", "ms"],
                            [[n, f"{v:.4f}"] for n, v in rows]) + "\n\n")
     qp_ok = result.qp_ms <= QP_TARGET_MS

@@ -53,7 +53,8 @@ def cone_edges(normals: np.ndarray, mu: float, edges: int) -> np.ndarray:
     t2 = np.stack([n1 * t1[:, 2] - n2 * t1[:, 1], n2 * t1[:, 0] - n0 * t1[:, 2],
                    n0 * t1[:, 1] - n1 * t1[:, 0]], axis=1)
     angles = 2 * np.pi * np.arange(edges) / edges
-    tangents = (np.cos(angles)[None, :, None] * t1[:, None] + np.sin(angles)[None, :, None] * t2[:, None])
+    tangents = (np.cos(angles)[None, :, None] * t1[:, None]
+                + np.sin(angles)[None, :, None] * t2[:, None])
     return (normals[:, None] + mu * tangents) / np.sqrt(1 + mu**2)
 
 

@@ -48,12 +48,17 @@ class Reference:
 def check_joint_names(names: tuple[str, ...] | list[str]) -> None:
     """ValueError naming the difference unless ``names`` are JOINT_NAMES_33 in order."""
     names = tuple(names)
-    if names != JOINT_NAMES_33:
-        missing = [n for n in JOINT_NAMES_33 if n not in names]
-        extra = [n for n in names if n not in JOINT_NAMES_33]
-        raise ValueError(f"trajectory joint names do not match JOINT_NAMES_33 (missing {missing[:5]}"
-                         f"{'...' if len(missing) > 5 else ''}, unknown {extra[:5]}"
-                         f"{'...' if len(extra) > 5 else ''}{', order differs' if not missing and not extra else ''})")
+    if names == JOINT_NAMES_33:
+        return
+    missing = [n for n in JOINT_NAMES_33 if n not in names]
+    extra = [n for n in names if n not in JOINT_NAMES_33]
+
+    def listed(values: list[str]) -> str:
+        return f"{values[:5]}{'...' if len(values) > 5 else ''}"
+
+    order = ", order differs" if not missing and not extra else ""
+    raise ValueError("trajectory joint names do not match JOINT_NAMES_33 "
+                     f"(missing {listed(missing)}, unknown {listed(extra)}{order})")
 
 
 def build_reference(plan: GraspPlan, dt: float = 1e-3) -> Reference:

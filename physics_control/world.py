@@ -240,7 +240,8 @@ class SimWorld:
         n = len(self.links)
         rows = [(self._slot[c[3]], c[9], *c[6], *c[7]) for c in self.contact_points()
                 if c[8] <= max_distance]
-        active, points, normals, force = np.zeros(n, bool), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n)
+        active, force = np.zeros(n, bool), np.zeros(n)
+        points, normals = np.zeros((n, 3)), np.zeros((n, 3))
         if rows:
             _patches(np.array(rows), active, points, normals, force)
         for k in planned:

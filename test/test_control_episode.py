@@ -83,7 +83,8 @@ def test_mismatched_joint_names_are_named() -> None:
 
     names = list(JOINT_NAMES_33)
     names[10] = "thumb_mcp_yaw"
-    with pytest.raises(ValueError, match="missing \\['thumb_mcp_abd'\\].*unknown \\['thumb_mcp_yaw'\\]"):
+    expected = "missing \\['thumb_mcp_abd'\\].*unknown \\['thumb_mcp_yaw'\\]"
+    with pytest.raises(ValueError, match=expected):
         check_joint_names(names)
     with pytest.raises(ValueError, match="order differs"):
         check_joint_names(names[:1] + list(JOINT_NAMES_33[2:]) + list(JOINT_NAMES_33[1:2]))

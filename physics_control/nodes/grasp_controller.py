@@ -69,7 +69,8 @@ class GraspControllerNode(rt.Node):
         if self.mode not in MODES:
             raise rt.NodeConfigurationError(f"controller must be one of {MODES}, got {self.mode!r}")
         if self.plan_source not in ("topic", "fixture"):
-            raise rt.NodeConfigurationError(f"plan must be 'topic' or 'fixture', not {self.plan_source!r}")
+            raise rt.NodeConfigurationError(
+                f"plan must be 'topic' or 'fixture', not {self.plan_source!r}")
         self.pubs = {
             "joints": self.create_publisher(JointState, "/sim/hand/joint_states", rt.STATE_QOS),
             "object": self.create_publisher(PoseStamped, "/sim/object/pose", rt.STATE_QOS),
