@@ -95,12 +95,16 @@ def _proxy_workload(distance_m: float) -> _Workload:
 
 
 def _timings_ms(step: Callable[[int], object], repeats: int) -> dict[str, float]:
-    times = []
+    """Wall-clock median and p90, and the median CPU time of this thread (what the step costs
+    when it has a core to itself: on a busy machine the wall clock also counts waiting)."""
+    times, cpu = [], []
     for frame in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.thread_time()
         step(frame)
+        cpu.append((time.thread_time() - start_cpu) * 1e3)
         times.append((time.perf_counter() - start) * 1e3)
-    return {"median": float(np.median(times)), "p90": float(np.percentile(times, 90))}
+    return {"median": float(np.median(times)), "p90": float(np.percentile(times, 90)),
+            "cpu_median": float(np.median(cpu))}
 
 
 def run_render_benchmark(
@@ -157,7 +161,9 @@ def print_table(result: dict, file: TextIO | None = None) -> None:
     if result["skin_and_render_ms"] is not None:
         rows.append(("skinning + render", result["skin_and_render_ms"], result["repeats"]))
     rows.append((f"baseline: {result['baseline']}", result["baseline_ms"], result["baseline_repeats"]))
-    print(f"{'step':<58} {'median ms':>10} {'p90 ms':>10} {'runs':>6}", file=out)
+    print(f"{'step':<58} {'median ms':>10} {'p90 ms':>10} {'runs':>6} {'CPU median':>11}",
+          file=out)
     for name, ms, runs in rows:
-        print(f"{name:<58} {ms['median']:>10.3f} {ms['p90']:>10.3f} {runs:>6}", file=out)
+        print(f"{name:<58} {ms['median']:>10.3f} {ms['p90']:>10.3f} {runs:>6} "
+              f"{ms['cpu_median']:>11.3f}", file=out)
     print(f"speed-up over the baseline: {result['speedup']:.0f}x", file=out)

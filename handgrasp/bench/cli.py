@@ -12,7 +12,7 @@ import importlib
 from pathlib import Path
 from types import ModuleType
 
-from handgrasp.bench.report import write_json
+from handgrasp.bench.report import load_line, machine_load, write_json
 
 #: benchmark name -> module implementing it
 BENCHMARKS: dict[str, str] = {
@@ -26,10 +26,12 @@ BENCHMARKS: dict[str, str] = {
 
 
 def _run(module: ModuleType, args: argparse.Namespace) -> int:
+    load = machine_load()
+    print(load_line(load), flush=True)
     result = module.run(args)
     print(result.text, flush=True)
     if args.json is not None:
-        write_json(args.json, result.figures)
+        write_json(args.json, {"machine": load, **result.figures})
     return 1 if result.passed is False else 0
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
@@ -40,6 +41,20 @@ def latency_summary(values_ms: Sequence[float]) -> dict[str, float]:
     summary = {f"p{p}_ms": percentile(ordered, p) for p in (50, 90, 99)}
     summary["max_ms"] = ordered[-1] if ordered else math.nan
     return summary
+
+
+def machine_load() -> dict[str, float]:
+    """The 1-minute load average and the cores: times measured on a loaded machine include the
+    other processes' share of the cores."""
+    return {"load_average_1min": os.getloadavg()[0], "cores": float(os.cpu_count() or 1)}
+
+
+def load_line(load: dict[str, float]) -> str:
+    """One line saying how busy the machine was when the benchmark started."""
+    line = f"machine: load average {load['load_average_1min']:.2f} on {load['cores']:.0f} cores"
+    if load["load_average_1min"] > 0.5:
+        line += " (other processes are running: wall-clock times include their share)"
+    return line
 
 
 def verdict(ok: bool | None) -> str:
