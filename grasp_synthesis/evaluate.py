@@ -6,7 +6,7 @@
 Quality: every grip mode (and ``auto``) on every evaluation object: the final grasp's maximum
 penetration, farthest contact point, LP feasibility, or the reason the request failed.
 Ablation: the swarm's best particle with the full energy and with the collision term, E1 or
-E2 dropped, before IK and without the acceptance filter (what the optimiser itself delivers):
+E2 dropped, before IK (``--ablation-refine``: after IK) and without the acceptance filter:
 penetration, contact distance and LP feasibility rate, and with ``--physics`` the lift-and-hold
 test of :mod:`physics_control.evaluation`. Writes ``quality.json``/``quality.md`` (and
 ``ablation.*``) to ``--out``.
@@ -54,9 +54,10 @@ def quality(objects, grips, seed: int = 0) -> list[dict]:
     return rows
 
 
-def ablation(objects, grips, seeds: int = 2, physics: bool = False) -> dict[str, dict]:
+def ablation(objects, grips, seeds: int = 2, physics: bool = False,
+             refine: bool = False) -> dict[str, dict]:
     """Per energy variant: mean penetration, contact distance, LP feasibility rate (and the
-    physics hold rate) of the optimiser's own best grasp."""
+    physics hold rate) of the optimiser's own best grasp (after IK when ``refine``)."""
     synth = default_synthesizer()
     out = {}
     for name, weights in ABLATIONS.items():
@@ -64,9 +65,9 @@ def ablation(objects, grips, seeds: int = 2, physics: bool = False) -> dict[str,
         for spec, grip, seed in tqdm([(o, g, s) for o in objects for g in grips for s in range(seeds)],
                                      desc=f"ablation {name}"):
             obj = parse_object_spec(spec)
-            attempt = synth.close(obj, grip, weights, seed, refine=False, candidates=1)
+            attempt = synth.close(obj, grip, weights, seed, refine=refine, candidates=1)
             row = {"penetration_mm": attempt.penetration_mm, "contact_mm": attempt.contact_mm,
-                   "lp": attempt.lp}
+                   "lp": attempt.lp.feasible}
             if physics:
                 row["held"] = _held(synth, obj, grip, attempt)
             rows.append(row)
@@ -120,6 +121,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ablation-grips", nargs="+", default=["spherical", "tripod", "all_but_index"])
     parser.add_argument("--ablation-objects", nargs="+", help="default: --objects")
     parser.add_argument("--ablation-seeds", type=int, default=2)
+    parser.add_argument("--ablation-refine", action="store_true", help="ablation: IK the best particle")
     parser.add_argument("--physics", action="store_true", help="ablation: also the physics lift test")
     parser.add_argument("--skip-quality", action="store_true")
     args = parser.parse_args(argv)
@@ -135,8 +137,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{all(r['contact_mm'] <= 2 for r in ok)}, LP feasible {all(r['lp_feasible'] for r in ok)}")
     if args.ablation:
         summary = ablation(args.ablation_objects or args.objects, args.ablation_grips,
-                           args.ablation_seeds, args.physics)
-        name = "ablation_physics" if args.physics else "ablation"
+                           args.ablation_seeds, args.physics, args.ablation_refine)
+        name = "ablation" + ("_ik" if args.ablation_refine else "") + ("_physics" if args.physics else "")
         (args.out / f"{name}.json").write_text(json.dumps(summary, indent=1))
         (args.out / f"{name}.md").write_text(_ablation_markdown(summary) + "\n")
         print(_ablation_markdown(summary))

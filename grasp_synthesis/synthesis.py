@@ -29,7 +29,7 @@ from hand_tracking.tracking.tracker import single_threaded_blas
 from .database.format import load_database
 from .editing import laplacian_edit, nearest_example
 from .energy import collision_set, swarm_terms
-from .feasibility import feasibility
+from .feasibility import Feasibility, feasibility
 from .grips import GRIPS, antagonist_indices
 from .hand import HandGeometry, hand_geometry, palm_transform, transform_poses, with_palm
 from .ik import nearest_in_groups, refine_grasp
@@ -85,7 +85,7 @@ class _Attempt:
     gamma: np.ndarray
     penetration_mm: float
     contact_mm: float
-    lp: bool
+    lp: Feasibility
     contacts: tuple[Contact, ...]
     energy: float
     reason: str
@@ -168,7 +168,8 @@ class Synthesizer:
             return (total, terms) if detail else total
         return energy
 
-    def _check(self, obj, field, model, q_obj) -> tuple[float, float, bool, tuple[Contact, ...], str]:
+    def _check(self, obj, field, model, q_obj) -> tuple[float, float, Feasibility,
+                                                        tuple[Contact, ...], str]:
         """Exact penetration (mm), farthest contact (mm), LP result, contacts, reason."""
         vertices = self.hand.vertices(q_obj)
         near = np.flatnonzero(field(vertices) < 0.005)
@@ -193,7 +194,7 @@ class Synthesizer:
                   and lp.feasible else
                   f"penetration {penetration:.2f} mm, farthest contact {distance.max() * 1000:.2f} mm, "
                   f"LP {'feasible' if lp.feasible else 'infeasible'}")
-        return penetration, float(distance.max() * 1000), lp.feasible, tuple(contacts), reason
+        return penetration, float(distance.max() * 1000), lp, tuple(contacts), reason
 
     def close(self, obj: GraspObject, grip: str, weights: Weights = Weights(), seed: int = 0,
               yaw0: float = 0.0, refine: bool = True, candidates: int = CANDIDATES) -> _Attempt:
@@ -258,9 +259,15 @@ class Synthesizer:
                 f"the hand's span {MAX_GRASP_WIDTH * 1000:.0f} mm")
         _, sdf_ms = self.field(obj)
         started, cpu = time.perf_counter(), time.process_time()
-        grips = self.rank_grips(obj)[:AUTO_GRIPS] if grip == "auto" else [grip]
-        attempts = {g: self.close(obj, g, weights, seed, refine=refine) for g in grips}
-        good = {g: a for g, a in attempts.items() if not a.reason}
+        ranked = self.rank_grips(obj) if grip == "auto" else [grip]
+        attempts, good = {}, {}
+        # auto: the best-matching grips first, the rest only when none of those passes
+        for batch in (ranked[:AUTO_GRIPS], ranked[AUTO_GRIPS:]):
+            for g in batch:
+                attempts[g] = self.close(obj, g, weights, seed, refine=refine)
+            good = {g: a for g, a in attempts.items() if not a.reason}
+            if good:
+                break
         closing_ms = 1000 * (time.perf_counter() - started)
         closing_cpu_ms = 1000 * (time.process_time() - cpu)
         if not good:
@@ -271,7 +278,8 @@ class Synthesizer:
                     "Eq. III.10-16 infeasible: too heavy or too slippery)" if heavy
                     else "no collision-free grasp in contact was found")
             raise GraspSynthesisError(f"{lead}; best candidates: {detail}")
-        grip = min(good, key=lambda g: good[g].energy)
+        # several grips pass: the one that holds the object with the least total normal force
+        grip = min(good, key=lambda g: good[g].lp.total_normal_force)
         attempt = good[grip]
         return self.assemble(obj, grip, attempt, world_obj, target,
                              {"closing": closing_ms, "closing_cpu": closing_cpu_ms, "sdf": sdf_ms})
@@ -314,7 +322,8 @@ class Synthesizer:
             grip=grip, object=obj, times=np.arange(len(q_canon)) / FPS, hand_q=hand_q,
             object_poses=object_poses,
             phase_ends={"reaching": n_r - 1, "closing": n_r + n_c - 1, "manipulation": len(q_canon) - 1},
-            contacts=attempt.contacts, lp_feasible=attempt.lp,
+            contacts=attempt.contacts, lp_feasible=attempt.lp.feasible,
+            holding_force_n=attempt.lp.total_normal_force,
             max_penetration_mm=attempt.penetration_mm, max_contact_distance_mm=attempt.contact_mm,
             timings_ms={**timings, "reaching": reaching_ms, "manipulation": manipulation_ms})
 
