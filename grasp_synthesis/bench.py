@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> BenchResult:
 
 
 def _grid_generation_ms(synth, obj, grip: str, repeats: int = 20) -> float:
-    """One generation's full energy (all terms, the grid) for the same swarm size."""
+    """One generation's full energy (all terms, the grid) for the same swarm size: median ms."""
     from .synthesis import SWARM, Weights
 
     model = synth.models[grip]
@@ -112,7 +112,9 @@ def _grid_generation_ms(synth, obj, grip: str, repeats: int = 20) -> float:
     energy = synth.objective(obj, field, model, Weights(), 0.0)
     x = np.hstack([model.sample(np.random.default_rng(0), SWARM), np.zeros((SWARM, 1))])
     energy(x)
-    started = time.perf_counter()
+    times = []
     for _ in range(repeats):
+        started = time.perf_counter()
         energy(x)
-    return 1000 * (time.perf_counter() - started) / repeats
+        times.append(1000 * (time.perf_counter() - started))
+    return float(np.median(times))

@@ -124,31 +124,91 @@ def _lookup(values, origin, inv_h, points, out):
         out[k, 0], out[k, 1], out[k, 2], out[k, 3] = d, gx, gy, gz
 
 
-def unsigned_distance(mesh: trimesh.Trimesh, points: np.ndarray, k: int = 16) -> tuple[np.ndarray, np.ndarray]:
+@njit(cache=True, inline="always")
+def _closest_on_triangle(px, py, pz, tri):
+    """Closest point of triangle tri (3, 3) to p (Ericson, Real-Time Collision Detection 5.1.5)."""
+    ax, ay, az = tri[0, 0], tri[0, 1], tri[0, 2]
+    abx, aby, abz = tri[1, 0] - ax, tri[1, 1] - ay, tri[1, 2] - az
+    acx, acy, acz = tri[2, 0] - ax, tri[2, 1] - ay, tri[2, 2] - az
+    apx, apy, apz = px - ax, py - ay, pz - az
+    d1, d2 = abx * apx + aby * apy + abz * apz, acx * apx + acy * apy + acz * apz
+    if d1 <= 0.0 and d2 <= 0.0:
+        return ax, ay, az
+    bpx, bpy, bpz = px - tri[1, 0], py - tri[1, 1], pz - tri[1, 2]
+    d3, d4 = abx * bpx + aby * bpy + abz * bpz, acx * bpx + acy * bpy + acz * bpz
+    if d3 >= 0.0 and d4 <= d3:
+        return tri[1, 0], tri[1, 1], tri[1, 2]
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        v = d1 / (d1 - d3)
+        return ax + v * abx, ay + v * aby, az + v * abz
+    cpx, cpy, cpz = px - tri[2, 0], py - tri[2, 1], pz - tri[2, 2]
+    d5, d6 = abx * cpx + aby * cpy + abz * cpz, acx * cpx + acy * cpy + acz * cpz
+    if d6 >= 0.0 and d5 <= d6:
+        return tri[2, 0], tri[2, 1], tri[2, 2]
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        w = d2 / (d2 - d6)
+        return ax + w * acx, ay + w * acy, az + w * acz
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        bx, by, bz = tri[1, 0], tri[1, 1], tri[1, 2]
+        return bx + w * (tri[2, 0] - bx), by + w * (tri[2, 1] - by), bz + w * (tri[2, 2] - bz)
+    denom = 1.0 / (va + vb + vc)
+    v, w = vb * denom, vc * denom
+    return ax + abx * v + acx * w, ay + aby * v + acy * w, az + abz * v + acz * w
+
+
+@njit(cache=True)
+def _closest_among(points, triangles, candidates, distance, closest):
+    """Per point, the closest point over its candidate triangles (-1 padded rows)."""
+    for i in range(points.shape[0]):
+        best = np.inf
+        for c in range(candidates.shape[1]):
+            t = candidates[i, c]
+            if t < 0:
+                break
+            x, y, z = _closest_on_triangle(points[i, 0], points[i, 1], points[i, 2], triangles[t])
+            d = (x - points[i, 0]) ** 2 + (y - points[i, 1]) ** 2 + (z - points[i, 2]) ** 2
+            if d < best:
+                best = d
+                closest[i, 0], closest[i, 1], closest[i, 2] = x, y, z
+        distance[i] = np.sqrt(best)
+
+
+#: meshes with at most this many triangles are searched exhaustively
+_BRUTE_FORCE_TRIANGLES = 1024
+
+
+def unsigned_distance(mesh: trimesh.Trimesh, points: np.ndarray,
+                      k: int = 16) -> tuple[np.ndarray, np.ndarray]:
     """Exact distance of points (n, 3) to the mesh surface and the closest points (n, 3).
 
-    Candidates are the triangles with the k nearest centroids. A point whose answer could still
-    be beaten by a triangle outside them (its distance exceeds the k-th centroid distance minus
-    the largest centroid-to-corner radius) is redone with four times as many candidates.
+    Small meshes: every triangle. Others: the triangles with the k nearest centroids; a point
+    whose answer could still be beaten by a triangle outside them (its distance exceeds the
+    k-th centroid distance minus the largest centroid-to-corner radius) is redone with four
+    times as many candidates.
     """
-    points = np.asarray(points, dtype=float).reshape(-1, 3)
-    triangles = mesh.triangles
+    points = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 3))
+    triangles = np.ascontiguousarray(mesh.triangles)
+    distance, closest = np.empty(len(points)), np.empty((len(points), 3))
+    if len(triangles) <= _BRUTE_FORCE_TRIANGLES:
+        every = np.broadcast_to(np.arange(len(triangles)), (len(points), len(triangles)))
+        _closest_among(points, triangles, np.ascontiguousarray(every), distance, closest)
+        return distance, closest
     centroids = triangles.mean(axis=1)
     reach = float(np.linalg.norm(triangles - centroids[:, None], axis=2).max())
     tree = cKDTree(centroids)
-    distance, closest = np.empty(len(points)), np.empty((len(points), 3))
     todo = np.arange(len(points))
     while len(todo):
         k = min(k, len(triangles))
         near, idx = tree.query(points[todo], k=k)
         near, idx = near.reshape(len(todo), k), idx.reshape(len(todo), k)
-        repeated = np.repeat(points[todo], k, axis=0)
-        candidates = trimesh.triangles.closest_point(triangles[idx.ravel()], repeated)
-        dist = np.linalg.norm(candidates - repeated, axis=1).reshape(len(todo), k)
-        best = np.argmin(dist, axis=1)
-        distance[todo] = dist[np.arange(len(todo)), best]
-        closest[todo] = candidates.reshape(len(todo), k, 3)[np.arange(len(todo)), best]
-        todo = todo[distance[todo] > near[:, -1] - reach] if k < len(triangles) else todo[:0]
+        d, c = np.empty(len(todo)), np.empty((len(todo), 3))
+        _closest_among(points[todo], triangles, np.ascontiguousarray(idx, dtype=np.int64), d, c)
+        distance[todo], closest[todo] = d, c
+        todo = todo[d > near[:, -1] - reach] if k < len(triangles) else todo[:0]
         k *= 4
     return distance, closest
 

@@ -113,3 +113,20 @@ def test_swarm_kernel_matches_a_numpy_reference() -> None:
         assert terms.centroid[p] == pytest.approx(e1, rel=1e-6)
         assert terms.cones[p] == pytest.approx(e2, rel=1e-5)
     assert terms.collision[0] < PENALTY <= terms.collision[2]
+
+
+@pytest.mark.parametrize("spec", ["cylinder:0.03:0.1", "urdf:duck_vhacd.urdf"])
+def test_exact_distance_matches_trimesh_over_every_triangle(spec: str) -> None:
+    import trimesh
+
+    from grasp_synthesis.sdf import unsigned_distance
+
+    mesh = parse_object_spec(spec).mesh
+    rng = np.random.default_rng(5)
+    points = rng.uniform(mesh.bounds[0] - 0.01, mesh.bounds[1] + 0.01, (40, 3))
+    distance, closest = unsigned_distance(mesh, points)
+    tri = mesh.triangles
+    for p, d in zip(points, distance):
+        reference = trimesh.triangles.closest_point(tri, np.repeat(p[None], len(tri), axis=0))
+        assert d == pytest.approx(np.linalg.norm(reference - p, axis=1).min(), abs=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(closest - points, axis=1), distance, atol=1e-12)

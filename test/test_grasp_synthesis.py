@@ -81,3 +81,10 @@ def test_cli_reports_a_bad_mesh(tmp_path) -> None:
     assert main(["synthesize", "--object", "mesh:/no/such.obj", "--json", str(out)]) == 1
     figures = json.loads(out.read_text())
     assert figures["ok"] is False and "no such file" in figures["reason"]
+
+
+def test_auto_finds_a_passing_grip_for_the_large_cube() -> None:
+    plan = synthesize(parse_object_spec("cube:0.11"), "auto")
+    assert plan.grip in default_synthesizer().models
+    assert plan.lp_feasible and plan.max_penetration_mm <= 1.0 and plan.max_contact_distance_mm <= 2.0
+    assert plan.holding_force_n > 0.1 * 9.81  # the contacts at least carry the weight
