@@ -49,6 +49,8 @@ SWARM, GENERATIONS, CANDIDATES, AUTO_GRIPS = 32, 20, 6, 3
 #: a candidate that misses the acceptance by less than this (mm) gets a second IK round
 _RETRY_MM = 4.0
 _LIFT = 0.10
+#: every this many closing frames is checked for penetration along the way (reported only)
+_PATH_STRIDE = 3
 #: a contact link's pad: its skin within this distance of the annotated contact vertex (m)
 PAD_RADIUS = 0.012
 
@@ -300,6 +302,9 @@ class Synthesizer:
         ramp = _smoothstep(np.linspace(0, 1, len(closing)))[:, None]
         closing = closing + ramp * delta
         closing_canon = transform_poses(closing, to_canon)
+        field, _ = self.field(obj)
+        path_depth = max(0.0, -min(min(float(field(v).min()), float(v[:, 2].min()))
+                                   for v in map(self.hand.vertices, closing[::_PATH_STRIDE])))
         started = time.perf_counter()
         reaching_canon = self.reach(grip, closing_canon)
         reaching_ms = 1000 * (time.perf_counter() - started)
@@ -324,6 +329,7 @@ class Synthesizer:
             phase_ends={"reaching": n_r - 1, "closing": n_r + n_c - 1, "manipulation": len(q_canon) - 1},
             contacts=attempt.contacts, lp_feasible=attempt.lp.feasible,
             holding_force_n=attempt.lp.total_normal_force,
+            closing_max_penetration_mm=1000 * path_depth,
             max_penetration_mm=attempt.penetration_mm, max_contact_distance_mm=attempt.contact_mm,
             timings_ms={**timings, "reaching": reaching_ms, "manipulation": manipulation_ms})
 
