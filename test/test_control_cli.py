@@ -25,6 +25,7 @@ def test_an_object_without_mass_stops_with_a_message_and_a_summary(tmp_path) -> 
     assert "No result" in (tmp_path / "report.md").read_text()
 
 
+@pytest.mark.heavy
 def test_lift_report_has_the_issues_figures(tmp_path) -> None:
     out = tmp_path / "lift.json"
     done = _handgrasp("eval-grasp", "--object", "cube:0.07", "--plan", "fixture", "--tests",
