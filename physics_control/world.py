@@ -168,16 +168,6 @@ class SimWorld:
         #: object mass, kg, and principal inertia (3,) about the COM (inertial frame axes)
         self.object_mass, self.object_inertia = float(info[0]), np.array(info[2])
 
-    def set_object_dynamics(self, mass: float | None = None, friction: float | None = None) -> None:
-        c = self.client
-        if mass is not None:
-            old_mass, _, inertia = p.getDynamicsInfo(self.body, -1, physicsClientId=c)[:3]
-            p.changeDynamics(self.body, -1, mass=mass, physicsClientId=c,
-                             localInertiaDiagonal=(np.asarray(inertia) * mass / old_mass).tolist())
-        if friction is not None:
-            p.changeDynamics(self.body, -1, lateralFriction=friction, physicsClientId=c)
-        self._read_dynamics()
-
     def push_object(self, force: np.ndarray) -> None:
         """Apply a world force (3,) at the object's COM for the next step."""
         position = self.object_state().position
@@ -190,9 +180,6 @@ class SimWorld:
         shape = p.createCollisionShape(p.GEOM_SPHERE, radius=radius, physicsClientId=c)
         return p.createMultiBody(mass, shape, basePosition=np.asarray(position).tolist(),
                                  physicsClientId=c)
-
-    def remove(self, body: int) -> None:
-        p.removeBody(body, physicsClientId=self.client)
 
     # -- hand -------------------------------------------------------------------------------
     def hand_state(self) -> tuple[np.ndarray, np.ndarray]:
