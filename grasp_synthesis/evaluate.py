@@ -104,6 +104,31 @@ def _quality_markdown(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _failure_code(reason: str) -> str:
+    for words, code in (("no closing model", "no model"), ("can hold", "LP"), ("too large", "size")):
+        if words in reason:
+            return code
+    return "geom"
+
+
+def _quality_matrix(rows: list[dict]) -> str:
+    """Objects x grips: "penetration / farthest contact" (mm) of each grasp, or why it failed
+    (LP: no candidate passes the LP; geom: none is collision-free and in contact)."""
+    grips = list(dict.fromkeys(r["grip"] for r in rows))
+    lines = ["| object | " + " | ".join(grips) + " |", "|---" * (len(grips) + 1) + "|"]
+    for spec in dict.fromkeys(r["object"] for r in rows):
+        cells = []
+        for grip in grips:
+            r = next(x for x in rows if x["object"] == spec and x["grip"] == grip)
+            if r["ok"]:
+                chosen = f" ({r['chosen']})" if grip == "auto" else ""
+                cells.append(f"{r['penetration_mm']:.2f} / {r['contact_mm']:.2f}{chosen}")
+            else:
+                cells.append(f"x {_failure_code(r['reason'])}")
+        lines.append(f"| {spec} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def _ablation_markdown(summary: dict[str, dict]) -> str:
     keys = list(next(iter(summary.values())))
     lines = ["| energy | " + " | ".join(keys) + " |", "|---" * (len(keys) + 1) + "|"]
@@ -129,8 +154,9 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_quality:
         rows = quality(args.objects, args.grips)
         (args.out / "quality.json").write_text(json.dumps(rows, indent=1))
-        (args.out / "quality.md").write_text(_quality_markdown(rows) + "\n")
-        print(_quality_markdown(rows))
+        (args.out / "quality.md").write_text(_quality_markdown(rows) + "\n\n"
+                                             + _quality_matrix(rows) + "\n")
+        print(_quality_matrix(rows))
         ok = [r for r in rows if r["ok"]]
         print(f"\n{len(ok)} of {len(rows)} requests gave a grasp; every one: penetration <= 1 mm "
               f"{all(r['penetration_mm'] <= 1 for r in ok)}, contacts <= 2 mm "
