@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation
 from grasp_synthesis.objects import GraspObject
 from grasp_synthesis.plan import FPS, GraspPlan
 
-from .contact_qp import cone_edges
+from .contact_qp import TORSION_RADIUS, cone_edges
 from .controller import TABLE_III_1
 from .episode import FRICTION_MARGIN, GRIP_FLOOR, Episode, EpisodeResult, Event
 from .options import TESTS
@@ -132,19 +132,33 @@ def capture_contacts(step: int, store: dict) -> Event:
 
 # -- the LP's prediction ------------------------------------------------------------------------
 def lp_min_friction(points: np.ndarray, normals: np.ndarray, weight: np.ndarray,
-                    edges: int = 8) -> float:
+                    edges: int = 8, torsion_radius: float = TORSION_RADIUS) -> float:
     """Smallest friction coefficient for which contact forces at ``points`` (k, 3, relative to
-    the COM) with inward ``normals`` (k, 3) inside friction pyramids can hold the object
-    against ``weight`` (3,) with no net torque (bisection over feasibility LPs); inf if none."""
-    if len(points) == 0:
+    the COM) with inward ``normals`` (k, 3) inside friction pyramids, plus torsional torques
+    |l_k| <= ``torsion_radius`` x friction x normal force (the pads' spinning friction), can
+    hold the object against ``weight`` (3,) (bisection over feasibility LPs); inf if none."""
+    k = len(points)
+    if k == 0:
         return float("inf")
 
     def feasible(mu: float) -> bool:
         gens = cone_edges(normals, mu, edges).reshape(-1, 3)
         arms = np.repeat(points, edges, axis=0)
-        A = np.vstack([gens.T, np.cross(arms, gens).T])
-        b = np.concatenate([-np.asarray(weight, dtype=float), np.zeros(3)])
-        res = linprog(np.zeros(len(gens)), A_eq=A, b_eq=b, bounds=(0, None), method="highs")
+        A_eq = np.zeros((6, len(gens) + k))
+        A_eq[:3, : len(gens)] = gens.T
+        A_eq[3:, : len(gens)] = np.cross(arms, gens).T
+        A_eq[3:, len(gens):] = normals.T
+        b_eq = np.concatenate([-np.asarray(weight, dtype=float), np.zeros(3)])
+        # |l_k| <= r mu f_n,k with f_n,k = sum_i lambda_ki / sqrt(1 + mu^2)
+        share = torsion_radius * mu / np.sqrt(1 + mu**2)
+        A_ub = np.zeros((2 * k, len(gens) + k))
+        for c in range(k):
+            for sign, row in ((1.0, c), (-1.0, k + c)):
+                A_ub[row, c * edges: (c + 1) * edges] = -share
+                A_ub[row, len(gens) + c] = sign
+        res = linprog(np.zeros(len(gens) + k), A_ub=A_ub, b_ub=np.zeros(2 * k), A_eq=A_eq,
+                      b_eq=b_eq, bounds=[(0, None)] * len(gens) + [(None, None)] * k,
+                      method="highs")
         return res.status == 0
 
     lo, hi = 0.0, 2.0

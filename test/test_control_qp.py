@@ -116,3 +116,16 @@ def test_cone_edges_are_unit_and_at_the_friction_angle() -> None:
     assert np.allclose(np.linalg.norm(gens, axis=2), 1)
     cos = np.einsum("kmc,kc->km", gens, normals)
     assert np.allclose(cos, 1 / np.sqrt(1 + 0.25))
+
+
+def test_lp_friction_prediction() -> None:
+    from physics_control.evaluation import lp_min_friction
+
+    weight = np.array([0, 0, -1.0])
+    # two opposing side contacts: friction alone must carry the weight with unlimited squeeze
+    points = np.array([[0.035, 0, 0], [-0.035, 0, 0]])
+    normals = np.array([[-1.0, 0, 0], [1.0, 0, 0]])
+    assert 0 < lp_min_friction(points, normals, weight) < 0.02
+    # one contact underneath: no friction needed; one on top only: impossible
+    assert lp_min_friction(np.array([[0, 0, -0.03]]), np.array([[0, 0, 1.0]]), weight) < 1e-3
+    assert lp_min_friction(np.array([[0, 0, 0.03]]), np.array([[0, 0, -1.0]]), weight) == np.inf
