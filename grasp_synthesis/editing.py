@@ -3,13 +3,14 @@
 Given an example motion q~ (N, d), find q (N, d) keeping q~'s second differences (its 1-D
 Laplacian coordinates, the motion's detail) while meeting boundary poses C1 and CN (weight w1)
 and, when the next pose q_{N+1} is known, keeping the velocity through the last frame smooth
-(weight w2). Every column of q shares one (N, N) normal matrix, solved once for all d columns.
+(weight w2). Every column of q shares one (N, N) normal matrix, pentadiagonal (second
+differences), solved once for all d columns by a banded Cholesky.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import solve
+from scipy.linalg import solveh_banded
 
 W1, W2 = 10.0, 0.01
 
@@ -21,18 +22,30 @@ def laplacian_edit(example: np.ndarray, start: np.ndarray, end: np.ndarray,
     n = len(example)
     if n < 3:
         raise ValueError(f"an example needs at least 3 frames, got {n}")
-    lap = np.zeros((n - 2, n))
-    idx = np.arange(n - 2)
-    lap[idx, idx], lap[idx, idx + 1], lap[idx, idx + 2] = 1.0, -2.0, 1.0
-    rows = [lap, np.sqrt(w1) * np.eye(n)[[0]], np.sqrt(w1) * np.eye(n)[[n - 1]]]
-    targets = [lap @ example, np.sqrt(w1) * start[None], np.sqrt(w1) * end[None]]
-    if after_end is not None:  # w2 ||q_{N+1} + q_{N-1} - 2 q_N||^2, q_{N+1} known
-        smooth = np.zeros((1, n))
-        smooth[0, n - 2], smooth[0, n - 1] = 1.0, -2.0
-        rows.append(np.sqrt(w2) * smooth)
-        targets.append(-np.sqrt(w2) * np.asarray(after_end, dtype=float)[None])
-    a, b = np.vstack(rows), np.vstack(targets)
-    return solve(a.T @ a, a.T @ b, assume_a="pos")
+    # normal equations of the stacked least squares, built band by band (upper form:
+    # bands[2 - k, i + k] is entry (i, i + k))
+    second = (1.0, -2.0, 1.0)                      # one Laplacian row: q_{i-1} - 2 q_i + q_{i+1}
+    bands = np.zeros((3, n))
+    for m in range(3):
+        for m2 in range(m, 3):
+            bands[2 - (m2 - m), m2:m2 + n - 2] += second[m] * second[m2]
+    detail = example[:-2] - 2.0 * example[1:-1] + example[2:]    # L q~
+    rhs = np.zeros_like(example)
+    rhs[:-2] += detail
+    rhs[1:-1] -= 2.0 * detail
+    rhs[2:] += detail
+    bands[2, 0] += w1
+    bands[2, n - 1] += w1
+    rhs[0] += w1 * np.asarray(start, dtype=float)
+    rhs[n - 1] += w1 * np.asarray(end, dtype=float)
+    if after_end is not None:  # w2 ||q_{N-1} - 2 q_N + q_{N+1}||^2 with q_{N+1} known
+        bands[2, n - 2] += w2
+        bands[2, n - 1] += 4.0 * w2
+        bands[1, n - 1] -= 2.0 * w2
+        after = np.asarray(after_end, dtype=float)
+        rhs[n - 2] -= w2 * after
+        rhs[n - 1] += 2.0 * w2 * after
+    return solveh_banded(bands, rhs)
 
 
 def nearest_example(features: np.ndarray, query: np.ndarray) -> int:

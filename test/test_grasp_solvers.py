@@ -71,3 +71,25 @@ def test_closing_model_reproduces_its_sequences_and_samples_its_prior() -> None:
     assert np.all(np.isfinite(model.neg_log_prior(z)))
     centre, far = np.zeros((1, z.shape[1])), np.full((1, z.shape[1]), 3.0)
     assert model.neg_log_prior(centre)[0] < model.neg_log_prior(far)[0]
+
+
+def _dense_reference(example, start, end, after_end, w1=10.0, w2=0.01):
+    """Eq. III.17 stacked as one dense least-squares problem."""
+    n = len(example)
+    lap = np.zeros((n - 2, n))
+    for i in range(n - 2):
+        lap[i, i:i + 3] = (1.0, -2.0, 1.0)
+    smooth = np.zeros((1, n))
+    smooth[0, n - 2:] = (1.0, -2.0)
+    a = np.vstack([lap, np.sqrt(w1) * np.eye(n)[[0, n - 1]], np.sqrt(w2) * smooth])
+    b = np.vstack([lap @ example, np.sqrt(w1) * np.stack([start, end]),
+                   -np.sqrt(w2) * after_end[None]])
+    return np.linalg.lstsq(a, b, rcond=None)[0]
+
+
+def test_banded_laplacian_edit_equals_the_dense_least_squares() -> None:
+    rng = np.random.default_rng(2)
+    example = np.cumsum(rng.normal(size=(40, 5)), axis=0)
+    start, end, after = rng.normal(size=5), rng.normal(size=5), rng.normal(size=5)
+    np.testing.assert_allclose(laplacian_edit(example, start, end, after),
+                               _dense_reference(example, start, end, after), atol=1e-8)
