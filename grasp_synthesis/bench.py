@@ -26,6 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--objects", nargs="+", default=list(OBJECTS))
     parser.add_argument("--grips", nargs="+", default=list(GRIPS))
     parser.add_argument("--seeds", type=int, default=3, help="grasps per object and grip")
+    parser.add_argument("--threads", type=int, default=1, help="numba threads of the swarm kernel")
 
 
 def _exact_generation_ms(synth, obj, grip: str) -> float:
@@ -49,6 +50,7 @@ def run(args: argparse.Namespace) -> BenchResult:
     from .synthesis import default_synthesizer
 
     synth = default_synthesizer()
+    synth.threads = args.threads
     rows, closing_cpu, closing_wall, reach, carry, failures = [], [], [], [], [], 0
     for spec in args.objects:
         obj = parse_object_spec(spec)
@@ -95,9 +97,9 @@ def run(args: argparse.Namespace) -> BenchResult:
         ["one generation, SDF grid ms", f"{grid_ms:.2f}", "", ""],
         ["one generation, exact mesh distance ms (baseline)", f"{baseline_ms:.1f}",
          f"x{baseline_ms / max(grid_ms, 1e-9):.0f}", ""]])
-    text += f"\nfailed requests: {failures} of {len(rows)}"
+    text += f"\nfailed requests: {failures} of {len(rows)}; swarm kernel threads: {args.threads}"
     figures = {**summary, "generation_grid_ms": grid_ms, "generation_exact_ms": baseline_ms,
-               "failures": failures, "grasps": len(rows),
+               "failures": failures, "grasps": len(rows), "threads": args.threads,
                "targets": {"closing_ms": CLOSING_TARGET_MS, "reaching_ms": EDIT_TARGET_MS,
                            "manipulation_ms": EDIT_TARGET_MS}}
     return BenchResult(text, figures, closing_ok and reach_ok and carry_ok)

@@ -23,6 +23,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+import numba
 from numba import njit, prange
 
 from hand_tracking.model.kinematics import _fk_kernel
@@ -171,22 +172,32 @@ def collision_set(hand, ids: np.ndarray) -> CollisionSet:
 
 def swarm_terms(poses: np.ndarray, yaws: np.ndarray, com: np.ndarray, table_z: float, field,
                 hand, collision: CollisionSet, contact_ids: np.ndarray,
-                pairs: list[tuple[int, int]]) -> SwarmTerms:
+                pairs: list[tuple[int, int]], threads: int = 1) -> SwarmTerms:
     """E_k, E_d, E1, E2 of every particle.
 
     poses : (P, F, 33) closing frames in the canonical frame (the last one is the grasp)
     yaws  : (P,) rotation of the canonical frame about z in the object frame
     com   : (3,) centre of mass (the canonical origin) in the object frame; table_z : the table
             height in the canonical frame
+    threads : numba threads over the particles. One by default: on a machine whose cores are
+            busy with other work a parallel region waits for its slowest, descheduled thread
+            (measured here: closing p50 200 ms with 2 threads beside one busy process, 69 ms
+            with 1)
     """
     poses = np.ascontiguousarray(poses, dtype=float)
     out = np.empty((len(poses), 4))
     distances = np.empty((len(poses), len(contact_ids)))
     pair_a = np.array([a for a, _ in pairs], dtype=np.int64)
     pair_b = np.array([b for _, b in pairs], dtype=np.int64)
-    _swarm_kernel(poses, np.asarray(yaws, dtype=float), np.asarray(com, dtype=float),
-                  float(table_z), field.values, field.origin, 1.0 / field.spacing, *hand.chain,
-                  hand.local, hand.bones, hand.weights, collision.local, collision.group_bone,
-                  collision.group_start, collision.centres, collision.radii,
-                  np.asarray(contact_ids, dtype=np.int64), pair_a, pair_b, out, distances)
+    previous = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    try:
+        _swarm_kernel(poses, np.asarray(yaws, dtype=float), np.asarray(com, dtype=float),
+                      float(table_z), field.values, field.origin, 1.0 / field.spacing,
+                      *hand.chain, hand.local, hand.bones, hand.weights, collision.local,
+                      collision.group_bone, collision.group_start, collision.centres,
+                      collision.radii, np.asarray(contact_ids, dtype=np.int64), pair_a, pair_b,
+                      out, distances)
+    finally:
+        numba.set_num_threads(previous)
     return SwarmTerms(out[:, 0], out[:, 1], out[:, 2], out[:, 3], distances)

@@ -96,7 +96,8 @@ class _Attempt:
 class Synthesizer:
     """The database, the closing models and the hand, loaded once; a field per object."""
 
-    def __init__(self, database=None, models=None):
+    def __init__(self, database=None, models=None, threads: int = 1):
+        self.threads = threads  # numba threads of the swarm kernel (see energy.swarm_terms)
         single_threaded_blas()  # its products are tiny: BLAS threads would only wait for cores
         self.db = load_database(database)
         self.models: dict[str, ClosingModel] = load_models(models)
@@ -161,7 +162,7 @@ class Synthesizer:
         def energy(x: np.ndarray, detail: bool = False):
             poses = model.final_poses(x[:, :m], CLOSING_FRACTIONS)
             terms = swarm_terms(poses, x[:, -1], obj.center_of_mass, table_z, field, self.hand,
-                                self.collision, model.contact_vertices, pairs)
+                                self.collision, model.contact_vertices, pairs, self.threads)
             prior = model.neg_log_prior(x[:, :m + k])
             control = np.angle(np.exp(1j * (x[:, -1] - yaw0))) ** 2
             total = (weights.prior * prior + weights.control * control
