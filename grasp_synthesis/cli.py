@@ -29,9 +29,11 @@ def _target(text: str) -> np.ndarray:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("synthesize", help="synthesise a grasp of an object",
-                                   description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                                   description=__doc__,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--object", required=True, metavar="SPEC",
-                        help="cube:EDGE, box:X:Y:Z, cylinder:R:H, sphere:R, pyramid:B:H, mesh:PATH, urdf:PATH")
+                        help="cube:EDGE, box:X:Y:Z, cylinder:R:H, sphere:R, pyramid:B:H, "
+                             "mesh:PATH, urdf:PATH")
     parser.add_argument("--grip", default="auto", help="grip mode or auto")
     parser.add_argument("--mass", type=float, help="kg (default: the URDF's, else 0.1)")
     parser.add_argument("--friction", type=float, help="Coulomb coefficient (default 0.8)")

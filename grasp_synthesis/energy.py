@@ -61,7 +61,8 @@ def _skinned(local, bones, weights, rot, trans, i):
 @njit(cache=True, parallel=True)
 def _swarm_kernel(poses, yaws, com, table_z, values, origin, inv_h, parents, rest_rot, rest_off,
                   kinds, axes, bone_dofs, local, bones, weights, collision_local, group_bone,
-                  group_start, sphere_centres, sphere_radii, contact_ids, pair_a, pair_b, out, distances):
+                  group_start, sphere_centres, sphere_radii, contact_ids, pair_a, pair_b, out,
+                  distances):
     n_particles, n_frames = poses.shape[0], poses.shape[1]
     n_bones, n_dof = parents.shape[0], poses.shape[2]
     n_contacts = contact_ids.shape[0]

@@ -143,10 +143,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--grips", nargs="+", default=["auto", *GRIPS])
     parser.add_argument("--out", type=Path, default=Path("out/grasp_quality"))
     parser.add_argument("--ablation", action="store_true")
-    parser.add_argument("--ablation-grips", nargs="+", default=["spherical", "tripod", "all_but_index"])
+    parser.add_argument("--ablation-grips", nargs="+",
+                        default=["spherical", "tripod", "all_but_index"])
     parser.add_argument("--ablation-objects", nargs="+", help="default: --objects")
     parser.add_argument("--ablation-seeds", type=int, default=2)
-    parser.add_argument("--ablation-refine", action="store_true", help="ablation: IK the best particle")
+    parser.add_argument("--ablation-refine", action="store_true",
+                        help="ablation: IK the best particle")
     parser.add_argument("--physics", action="store_true", help="ablation: also the physics lift test")
     parser.add_argument("--skip-quality", action="store_true")
     args = parser.parse_args(argv)
@@ -160,11 +162,13 @@ def main(argv: list[str] | None = None) -> int:
         ok = [r for r in rows if r["ok"]]
         print(f"\n{len(ok)} of {len(rows)} requests gave a grasp; every one: penetration <= 1 mm "
               f"{all(r['penetration_mm'] <= 1 for r in ok)}, contacts <= 2 mm "
-              f"{all(r['contact_mm'] <= 2 for r in ok)}, LP feasible {all(r['lp_feasible'] for r in ok)}")
+              f"{all(r['contact_mm'] <= 2 for r in ok)}, "
+              f"LP feasible {all(r['lp_feasible'] for r in ok)}")
     if args.ablation:
         summary = ablation(args.ablation_objects or args.objects, args.ablation_grips,
                            args.ablation_seeds, args.physics, args.ablation_refine)
-        name = "ablation" + ("_ik" if args.ablation_refine else "") + ("_physics" if args.physics else "")
+        name = ("ablation" + ("_ik" if args.ablation_refine else "")
+                + ("_physics" if args.physics else ""))
         (args.out / f"{name}.json").write_text(json.dumps(summary, indent=1))
         (args.out / f"{name}.md").write_text(_ablation_markdown(summary) + "\n")
         print(_ablation_markdown(summary))

@@ -58,7 +58,8 @@ def refine_grasp(hand: HandGeometry, q0: np.ndarray, groups: list[np.ndarray], f
         ids = np.concatenate([contact_ids, blocked])
         residual = np.concatenate([_W_CONTACT * (clear[contact_ids] - CONTACT_TARGET),
                                    _W_CLEAR * (clear[blocked] - CLEARANCE)])
-        weights = np.concatenate([np.full(len(contact_ids), _W_CONTACT), np.full(len(blocked), _W_CLEAR)])
+        weights = np.concatenate([np.full(len(contact_ids), _W_CONTACT),
+                                  np.full(len(blocked), _W_CLEAR)])
         jac = subject.pose_jacobian(q, ids)                    # (k, 3, 33)
         rows = np.einsum("kc,kcd->kd", normal[ids], jac) * weights[:, None]
         # einsum, not BLAS: threaded BLAS on a 33 x 33 product only waits for busy cores

@@ -70,7 +70,8 @@ def result(figures: dict) -> Any:
 def summary(plan: GraspPlan) -> dict:
     """The plan's figures without the motion arrays."""
     full = plan.to_json()
-    return {"ok": True, **{k: v for k, v in full.items() if k not in ("times", "hand_q", "object_poses")}}
+    motion = ("times", "hand_q", "object_poses")
+    return {"ok": True, **{k: v for k, v in full.items() if k not in motion}}
 
 
 def plan_messages(plan: GraspPlan, stamp_ns: int, frame_id: str = WORLD_FRAME) -> dict[str, Any]:

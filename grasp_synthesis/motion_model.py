@@ -165,7 +165,8 @@ class ClosingModel:
             chol = np.linalg.cholesky(cov)
             y = np.linalg.solve(chol, (z - mu).T)
             logdet = 2 * np.log(np.diag(chol)).sum()
-            logs.append(np.log(w) - 0.5 * (np.sum(y ** 2, axis=0) + logdet + len(mu) * np.log(2 * np.pi)))
+            mahalanobis = np.sum(y ** 2, axis=0)
+            logs.append(np.log(w) - 0.5 * (mahalanobis + logdet + len(mu) * np.log(2 * np.pi)))
         logs = np.array(logs)
         top = logs.max(axis=0)
         return -(top + np.log(np.exp(logs - top).sum(axis=0)))
@@ -209,7 +210,8 @@ def _grip_contacts(db: dict[str, np.ndarray], rows: np.ndarray, n_bones: int) ->
     return np.array(vertices)
 
 
-def build_models(database: Path | str = DATABASE_PATH, out: Path | str = DEFAULT_PATH) -> dict[str, ClosingModel]:
+def build_models(database: Path | str = DATABASE_PATH,
+                 out: Path | str = DEFAULT_PATH) -> dict[str, ClosingModel]:
     """Fit every grip's model from the database file and save them all to ``out``."""
     db = load_database(database)
     models = {}

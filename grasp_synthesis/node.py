@@ -28,7 +28,8 @@ class GraspSynthesizerNode(rt.Node):
         super().__init__("grasp_synthesizer")
         p = self.declare_parameter
         self.frame_id = p("frame_id", WORLD_FRAME, rt.describe("frame of the trajectories")).value
-        self.seed = p("seed", 0, rt.describe("random seed of the swarm", int_range=(0, 2**31 - 1))).value
+        self.seed = p("seed", 0, rt.describe("random seed of the swarm",
+                                             int_range=(0, 2**31 - 1))).value
         from .synthesis import default_synthesizer
 
         try:

@@ -140,7 +140,8 @@ class Synthesizer:
         out = {}
         for key in reaching:
             features = np.array([np.concatenate([r[-1] * scale, r[0] * scale]) for r in reaching[key]])
-            out[key] = (reaching[key], features, carrying[key], np.array([p[-1] for p in carrying[key]]))
+            ends = np.array([p[-1] for p in carrying[key]])
+            out[key] = (reaching[key], features, carrying[key], ends)
         return out
 
     def field(self, obj: GraspObject) -> tuple[SignedDistanceField, float]:
@@ -195,7 +196,8 @@ class Synthesizer:
         lp = feasibility(surface, normals, obj.center_of_mass, obj.mass, obj.friction)
         reason = ("" if penetration <= MAX_PENETRATION_MM and distance.max() * 1000 <= MAX_CONTACT_MM
                   and lp.feasible else
-                  f"penetration {penetration:.2f} mm, farthest contact {distance.max() * 1000:.2f} mm, "
+                  f"penetration {penetration:.2f} mm, "
+                  f"farthest contact {distance.max() * 1000:.2f} mm, "
                   f"LP {'feasible' if lp.feasible else 'infeasible'}")
         return penetration, float(distance.max() * 1000), lp, tuple(contacts), reason
 
@@ -254,7 +256,8 @@ class Synthesizer:
         if grip != "auto" and grip not in GRIPS:
             raise GraspSynthesisError(f"unknown grip mode {grip!r}; known: auto, {', '.join(GRIPS)}")
         if grip != "auto" and grip not in self.models:
-            raise GraspSynthesisError(f"grip {grip!r} has no closing model (too few database sequences)")
+            raise GraspSynthesisError(
+                f"grip {grip!r} has no closing model (too few database sequences)")
         width = float(min(obj.extents))
         if width > MAX_GRASP_WIDTH:
             raise GraspSynthesisError(
@@ -321,20 +324,23 @@ class Synthesizer:
         q_canon = np.vstack([reaching_canon, closing_canon, manipulation_canon])
         hand_q = transform_poses(q_canon, world_canon)
         n_r, n_c = len(reaching_canon), len(closing_canon)
-        object_poses = np.tile(np.concatenate([rest, Rotation.from_matrix(world_obj[:3, :3]).as_quat()]),
+        orientation = Rotation.from_matrix(world_obj[:3, :3]).as_quat()
+        object_poses = np.tile(np.concatenate([rest, orientation]),
                                (len(q_canon), 1))
         object_poses[n_r + n_c:, :3] += path @ world_canon[:3, :3].T
         return GraspPlan(
             grip=grip, object=obj, times=np.arange(len(q_canon)) / FPS, hand_q=hand_q,
             object_poses=object_poses,
-            phase_ends={"reaching": n_r - 1, "closing": n_r + n_c - 1, "manipulation": len(q_canon) - 1},
+            phase_ends={"reaching": n_r - 1, "closing": n_r + n_c - 1,
+                        "manipulation": len(q_canon) - 1},
             contacts=attempt.contacts, lp_feasible=attempt.lp.feasible,
             holding_force_n=attempt.lp.total_normal_force,
             closing_max_penetration_mm=1000 * path_depth,
             max_penetration_mm=attempt.penetration_mm, max_contact_distance_mm=attempt.contact_mm,
             timings_ms={**timings, "reaching": reaching_ms, "manipulation": manipulation_ms})
 
-    def reach(self, grip: str, closing_canon: np.ndarray, start: np.ndarray | None = None) -> np.ndarray:
+    def reach(self, grip: str, closing_canon: np.ndarray,
+              start: np.ndarray | None = None) -> np.ndarray:
         """Reaching poses (canonical frame) ending at the closing's first pose (Eq. III.17):
         the database reach whose end (and start, if given) is nearest, edited to meet them."""
         examples, features, _, _ = self._examples.get(grip, self._examples[""])

@@ -100,8 +100,10 @@ def test_swarm_kernel_matches_a_numpy_reference() -> None:
         turn = Rotation.from_rotvec([0, 0, yaws[p]]).as_matrix()
         transforms = hand.model.bone_transforms(None, None, poses[p, -1])
         owners = hand.dominant[collision.ids]
-        rigid = np.einsum("kij,kj->ki", transforms[owners, :3, :3], collision.local) + transforms[owners, :3, 3]
-        depth = max(0.0, float(-field(rigid @ turn.T + com).min()), float(-(rigid[:, 2] + com[2]).min()))
+        rigid = (np.einsum("kij,kj->ki", transforms[owners, :3, :3], collision.local)
+                 + transforms[owners, :3, 3])
+        depth = max(0.0, float(-field(rigid @ turn.T + com).min()),
+                    float(-(rigid[:, 2] + com[2]).min()))
         expected = (PENALTY if depth > PENETRATION_TOLERANCE else 0.0) + 1000 * depth
         assert terms.collision[p] == pytest.approx(expected, abs=0.05)  # culling only skips clear skin
         points = hand.points(poses[p, -1], contact_ids)

@@ -40,7 +40,8 @@ def _cup_and_bottle(spec: str):
     if spec == "cup":
         body = trimesh.creation.cylinder(radius=0.04, height=0.095, sections=40)
         body.apply_translation([0, 0, 0.0475])
-        handle = [trimesh.creation.box(extents=e) for e in ([0.03, 0.012, 0.012],) * 2 + ([0.012, 0.012, 0.06],)]
+        bars = ([0.03, 0.012, 0.012],) * 2 + ([0.012, 0.012, 0.06],)
+        handle = [trimesh.creation.box(extents=e) for e in bars]
         handle[0].apply_translation([0.05, 0, 0.075]), handle[1].apply_translation([0.05, 0, 0.02])
         handle[2].apply_translation([0.062, 0, 0.0475])
         return _fuse_pieces([body] + handle)

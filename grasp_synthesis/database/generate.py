@@ -103,7 +103,8 @@ class _Scene:
         self.all_ids = np.arange(hand.local.shape[0])
         fingers = {f: [b for b in BONE_NAMES if b.startswith(f) and not b.endswith("metacarpal")]
                    for f in FINGERS}
-        self.finger_ids = {f: np.flatnonzero(np.isin(hand.dominant, [BONE_NAMES.index(b) for b in bones]))
+        self.finger_ids = {f: np.flatnonzero(np.isin(hand.dominant,
+                                                     [BONE_NAMES.index(b) for b in bones]))
                            for f, bones in fingers.items()}
 
     def clearance(self, q: np.ndarray, ids: np.ndarray) -> float:
@@ -152,7 +153,7 @@ def _grasp_at(scene: _Scene, grip: GripMode, rot: np.ndarray, position: np.ndarr
     return q, closures
 
 
-def _contacts(scene: _Scene, grip: GripMode, q: np.ndarray) -> list[tuple[str, int, np.ndarray, np.ndarray]]:
+def _contacts(scene: _Scene, grip: GripMode, q: np.ndarray) -> list[tuple]:
     """Per contact bone: its vertex closest to the object, that vertex in the bone frame, and
     the surface point under it (object frame)."""
     transforms = scene.hand.model.bone_transforms(None, None, q)
@@ -186,7 +187,8 @@ def _free_stand_off(scene: _Scene, grip: GripMode, rot: np.ndarray, centre: np.n
     def clear(out: float) -> bool:
         frame = np.eye(4)
         frame[:3, :3], frame[:3, 3] = rot, centre - rot @ (offset + np.array([0, 0, -out]))
-        return scene.clearance(with_palm(posture(grip, {}, aperture), frame), scene.all_ids) > _CLEARANCE
+        q = with_palm(posture(grip, {}, aperture), frame)
+        return scene.clearance(q, scene.all_ids) > _CLEARANCE
 
     lo, hi = 0.0, _MAX_STAND_OFF
     if not clear(hi):
