@@ -32,8 +32,8 @@ _RETREAT = 0.05  # pre-grasp: palm this far back along the approach (m)
 _SIDE_HEIGHT = 0.075  # lowest grip centre of a side grasp: the little finger clears the table
 _MAX_STAND_OFF, _MAX_GAP = 0.12, 0.003  # farthest grip centre below the palm; contact gap (m)
 _EXTRA_STAND_OFF = np.array([0.0, 0.006, 0.012])  # stand-offs tried past the first free one (m)
-#: sideways offsets of the grip centre (m); the key grip holds the object beside the index
-_LATERAL_OFFSETS = {"": (-0.02, 0.0, 0.02, 0.04), "lateral": (0.03, 0.045, 0.06, 0.075)}
+#: sideways offsets of the grip centre (m); the key grip's, beyond its object's half-width
+_LATERAL_OFFSETS, _KEY_GAPS = (-0.02, 0.0, 0.02, 0.04), (0.001, 0.003, 0.006)
 _TWISTS = np.radians([-40.0, -20.0, 0.0, 20.0, 40.0])  # hand turns about the palm normal
 
 
@@ -199,6 +199,18 @@ def _free_stand_off(scene: _Scene, grip: GripMode, rot: np.ndarray, centre: np.n
     return hi
 
 
+def _lateral_offsets(scene: _Scene, grip: GripMode, rot: np.ndarray) -> tuple[float, ...]:
+    """Sideways grip-centre offsets to try. The key grip holds the object beside the radial
+    side of the index's middle phalanx: its centre half the object's width (along the hand's
+    y) beyond that side, plus a small gap."""
+    if grip.name != "lateral":
+        return _LATERAL_OFFSETS
+    index = scene.hand.vertices(posture(grip, {}))[scene.hand.bone_vertices("index_middle")]
+    widths = scene.obj.mesh.vertices @ rot[:, 1]
+    half = 0.5 * float(widths.max() - widths.min())
+    return tuple(float(index[:, 1].max()) + half + gap for gap in _KEY_GAPS)
+
+
 def find_grasp(obj: GraspObject, field: SignedDistanceField, hand: HandGeometry, grip: GripMode,
                variation: Variation):
     """(grasp pose (33,), contacts) of the best placement around the approach, or None.
@@ -219,7 +231,7 @@ def find_grasp(obj: GraspObject, field: SignedDistanceField, hand: HandGeometry,
     for twist in _TWISTS:
         rot = _hand_rotation(grip, variation) @ Rotation.from_rotvec([0, 0, twist]).as_matrix()
         for along in np.linspace(0.02, 0.11, 6):
-            for lateral in _LATERAL_OFFSETS.get(grip.name, _LATERAL_OFFSETS[""]):
+            for lateral in _lateral_offsets(scene, grip, rot):
                 offset = np.array([along, lateral, 0.0])
                 free = _free_stand_off(scene, grip, rot, centre, offset, variation.aperture)
                 if free is None:
