@@ -172,10 +172,12 @@ class ContactForceQP:
                                           np.cos(self.refresh_angle)):
             self._refresh(active, points, normals)
         floors = np.where(active, self.min_normal if floors is None else floors, 0.0)
-        if not np.array_equal(floors, self._lower[self._normal_rows]):
+        if (floors != self._lower[self._normal_rows]).any():
             self._lower[self._normal_rows] = floors
             self._ext.update_data_vec(q=None, l=self._lower, u=None)
-        self._q[self._w] = -2 * self._w_weights * np.concatenate([target_force, target_torque])
+        w = self._w.start
+        self._q[w:w + 3] = -2 * self._w_weights[:3] * target_force
+        self._q[w + 3:w + 6] = -2 * self._w_weights[3:] * target_torque
         # the extension's solver object: osqp.OSQP's wrappers around these two calls rebuild
         # an info namespace and warn on every solve, costing more than the solve itself
         self._ext.update_data_vec(q=self._q, l=None, u=None)

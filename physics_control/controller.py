@@ -62,19 +62,32 @@ def stable_pd(q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarr
               mass_matrix: np.ndarray, kp: np.ndarray, kd: np.ndarray, dt: float) -> np.ndarray:
     """tau_active: PD toward (q_ref, qd_ref) evaluated at the next step (stable PD):
     tau = -Kp (q + dt qd - q_ref) - Kd (qd - qd_ref + dt qdd), (M + dt Kd) qdd = the rest."""
+    return stable_pd_factored(q, qd, q_ref, qd_ref, stable_pd_factor(mass_matrix, kd, dt),
+                              kp, kd, dt)
+
+
+def stable_pd_factor(mass_matrix: np.ndarray, kd: np.ndarray, dt: float) -> np.ndarray:
+    """Lower Cholesky factor (33, 33) of M + dt Kd: reused while M is (multi-rate control)."""
+    out = np.ascontiguousarray(mass_matrix, dtype=np.float64).copy()
+    _cholesky_kernel(out, kd, dt)
+    return out
+
+
+def stable_pd_factored(q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray, qd_ref: np.ndarray,
+                       factor: np.ndarray, kp: np.ndarray, kd: np.ndarray,
+                       dt: float) -> np.ndarray:
+    """:func:`stable_pd` with the factor of :func:`stable_pd_factor` given."""
     out = np.empty(len(q))
-    _stable_pd_kernel(q, qd, q_ref, qd_ref, np.ascontiguousarray(mass_matrix), kp, kd, dt, out)
+    _stable_pd_kernel(q, qd, q_ref, qd_ref, factor, kp, kd, dt, out)
     return out
 
 
 @njit(cache=True, nogil=True)
-def _stable_pd_kernel(q, qd, q_ref, qd_ref, mass, kp, kd, dt, out):
-    n = q.shape[0]
-    a = mass.copy()  # M + dt Kd, symmetric positive definite: Cholesky, then two triangles
-    b = np.empty(n)
+def _cholesky_kernel(a, kd, dt):
+    """In place: the lower triangle of a becomes the Cholesky factor of a + dt diag(kd)."""
+    n = a.shape[0]
     for i in range(n):
         a[i, i] += dt * kd[i]
-        b[i] = -kp[i] * (q[i] + dt * qd[i] - q_ref[i]) - kd[i] * (qd[i] - qd_ref[i])
     for j in range(n):
         d = a[j, j]
         for k in range(j):
@@ -86,7 +99,15 @@ def _stable_pd_kernel(q, qd, q_ref, qd_ref, mass, kp, kd, dt, out):
             for k in range(j):
                 v -= a[i, k] * a[j, k]
             a[i, j] = v / d
-    y = np.empty(n)
+
+
+@njit(cache=True, nogil=True)
+def _stable_pd_kernel(q, qd, q_ref, qd_ref, a, kp, kd, dt, out):
+    n = q.shape[0]
+    b = np.empty(n)
+    for i in range(n):
+        b[i] = -kp[i] * (q[i] + dt * qd[i] - q_ref[i]) - kd[i] * (qd[i] - qd_ref[i])
+    y = np.empty(n)  # (M + dt Kd) qdd = b through the two triangles of its factor a
     for i in range(n):
         v = b[i]
         for k in range(i):
@@ -101,24 +122,38 @@ def _stable_pd_kernel(q, qd, q_ref, qd_ref, mass, kp, kd, dt, out):
         out[i] = b[i] - kd[i] * dt * y[i]
 
 
-@dataclass
-class ObjectTarget:
-    """The object's reference (COM) and state, world frame, for Eq. III.22."""
-
-    position: np.ndarray
-    quaternion: np.ndarray
-    velocity: np.ndarray
-    angular_velocity: np.ndarray
-
-
-def virtual_wrench(ref: ObjectTarget, now: ObjectTarget, mass: float, inertia_world: np.ndarray,
+def virtual_wrench(ref: np.ndarray, now: np.ndarray, mass: float, inertia: np.ndarray,
                    gains: tuple[float, float, float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. III.22 per unit mass/inertia: f_v (3,), tau_v (3,)."""
-    kp_t, kd_t, kp_r, kd_r = gains
-    force = mass * (kp_t * (ref.position - now.position) - kd_t * (now.velocity - ref.velocity))
-    accel = kp_r * rotation_error(ref.quaternion, now.quaternion) - kd_r * (
-        now.angular_velocity - ref.angular_velocity)
-    return force, inertia_world @ accel
+    """Eq. III.22 per unit mass/inertia: f_v (3,), tau_v (3,), world frame.
+
+    ref, now : (13,) the object's COM reference and state: position, quaternion (x y z w),
+               velocity, angular velocity ; inertia : (3,) principal inertia about the COM
+               (axes of its quaternion)
+    """
+    out = np.empty(6)
+    _virtual_wrench_kernel(ref, now, mass, inertia, np.asarray(gains, dtype=np.float64), out)
+    return out[:3], out[3:]
+
+
+@njit(cache=True, nogil=True)
+def _virtual_wrench_kernel(ref, now, mass, inertia, gains, out):
+    kp_t, kd_t, kp_r, kd_r = gains[0], gains[1], gains[2], gains[3]
+    for c in range(3):
+        out[c] = mass * (kp_t * (ref[c] - now[c]) - kd_t * (now[7 + c] - ref[7 + c]))
+    error = rotation_error(ref[3:7], now[3:7])
+    accel = np.empty(3)
+    for c in range(3):
+        accel[c] = kp_r * error[c] - kd_r * (now[10 + c] - ref[10 + c])
+    x, y, z, w = now[3], now[4], now[5], now[6]
+    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                    [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                    [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    local = rot.T @ accel  # I_world accel = R diag(I) R^T accel
+    for c in range(3):
+        local[c] *= inertia[c]
+    torque = rot @ local
+    for c in range(3):
+        out[3 + c] = torque[c]
 
 
 def grasp_torques(forces: np.ndarray, torsion: np.ndarray, points: np.ndarray,
@@ -207,20 +242,27 @@ class GraspController:
                    if mode == "full" else None)
         self.last_qp: QPSolution | None = None
 
-    def active(self, q, qd, q_ref, qd_ref, mass_matrix) -> np.ndarray:
-        return stable_pd(q, qd, q_ref, qd_ref, mass_matrix, self.kp, self.kd, self.dt)
+    def set_mass_matrix(self, mass_matrix: np.ndarray) -> None:
+        """M(q) for stable PD's damping, kept (as its factor) until the next call."""
+        self._factor = stable_pd_factor(mass_matrix, self.kd, self.dt)
+
+    def active(self, q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray,
+               qd_ref: np.ndarray) -> np.ndarray:
+        """tau_active by stable PD with the last :meth:`set_mass_matrix`."""
+        return stable_pd_factored(q, qd, q_ref, qd_ref, self._factor, self.kp, self.kd, self.dt)
 
     def _floors(self, normals: np.ndarray, gravity: np.ndarray) -> np.ndarray:
         """The grip floor applies to patches that squeeze across gravity (|n . g^| < 0.7):
         pressing harder on top of the object or under it only loads the other contacts."""
-        g = gravity / max(float(np.linalg.norm(gravity)), 1e-9)
-        return np.where(np.abs(normals @ g) < _TRANSVERSE, self.min_normal, 0.0)
+        g = max(float(np.sqrt(gravity @ gravity)), 1e-9)
+        return np.where(np.abs(normals @ gravity) < _TRANSVERSE * g, self.min_normal, 0.0)
 
     def contact_forces(self, active: np.ndarray, points_rel: np.ndarray, normals: np.ndarray,
-                       ref: ObjectTarget, now: ObjectTarget, mass: float, inertia_world: np.ndarray,
+                       ref: np.ndarray, now: np.ndarray, mass: float, inertia: np.ndarray,
                        gravity: np.ndarray) -> QPSolution:
-        """The QP's forces for the patches (COPs relative to the COM) realising Eq. III.22."""
-        force, torque = virtual_wrench(ref, now, mass, inertia_world, self.object_gains)
+        """The QP's forces for the patches (COPs relative to the COM) realising Eq. III.22
+        (``ref``, ``now``, ``inertia`` as for :func:`virtual_wrench`)."""
+        force, torque = virtual_wrench(ref, now, mass, inertia, self.object_gains)
         self.last_qp = self.qp.solve(active, points_rel, normals, force - mass * gravity, torque,
                                      self._floors(normals, gravity))
         return self.last_qp

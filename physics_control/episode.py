@@ -16,16 +16,16 @@ import numpy as np
 
 from grasp_synthesis.objects import GraspObject
 
-from .controller import TABLE_III_1, GraspController, ObjectTarget, grasp_torques
-from .rotations import quaternion_matrix
+from .controller import TABLE_III_1, GraspController, grasp_torques
 from .reference import Reference
 from .world import GRAVITY, SimWorld
 
 #: stages timed in every step, in loop order
 STAGES = ("state", "dynamics", "pd", "contacts", "qp", "jacobian", "step")
-#: steps between evaluations of the joint-space inertia (it only shapes stable PD's damping
-#: prediction and changes slowly; inverse dynamics for gravity runs every step)
-MASS_MATRIX_EVERY = 4
+#: multi-rate control: steps between evaluations of the hand's model (gravity torques h(q),
+#: the joint-space inertia M(q) of stable PD and the joint frames of J^T f); the PD and the QP
+#: run every step on the current joint state and contacts
+MODEL_EVERY = 2
 #: divergence limits: joint speed rad/s (or m/s), object speed m/s
 _MAX_JOINT_SPEED, _MAX_OBJECT_SPEED = 200.0, 20.0
 #: an object this far (m) from its reference has been dropped: the run stops there
@@ -75,10 +75,6 @@ class EpisodeResult:
         return self.simulated_s / self.cpu_s if self.cpu_s > 0 else float("nan")
 
 
-def _target(pose_com: np.ndarray, velocity: np.ndarray, angular: np.ndarray) -> ObjectTarget:
-    return ObjectTarget(pose_com[:3], pose_com[3:], velocity, angular)
-
-
 def _divergence(q: np.ndarray, qd: np.ndarray, tau: np.ndarray, object_speed: float) -> str:
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(tau))):
         return "non-finite joint state or torque"
@@ -94,8 +90,11 @@ class Episode:
 
     def __init__(self, reference: Reference, obj: GraspObject, mode: str = "full",
                  friction_margin: float = FRICTION_MARGIN, grip_floor: float = GRIP_FLOOR,
-                 table: dict[str, tuple[float, float]] = TABLE_III_1) -> None:
-        self.reference = reference
+                 table: dict[str, tuple[float, float]] = TABLE_III_1,
+                 model_every: int = MODEL_EVERY) -> None:
+        if model_every < 1:
+            raise ValueError(f"model_every must be >= 1, got {model_every}")
+        self.reference, self.model_every = reference, model_every
         self.world = SimWorld(obj, reference.mount, reference.object_pose[0], dt=reference.dt)
         self.world.reset_hand(reference.q[0])
         size = float(np.linalg.norm(obj.extents)) / 2
@@ -104,7 +103,10 @@ class Episode:
             table=table, min_normal=grip_floor * obj.mass * GRAVITY)
         self.chain = self.world.chain_mask()
         self.planned = tuple(self.world.link_bones.index(b) for b in reference.contact_bones)
-        self.com_reference = self.world.com_poses(reference.object_pose)
+        #: (steps, 13) the object's COM reference: pose, velocity, angular velocity
+        self.object_targets = np.hstack([self.world.com_poses(reference.object_pose),
+                                         reference.object_velocity,
+                                         reference.object_angular_velocity])
 
     def run(self, events: tuple[Event, ...] = (), steps: int | None = None,
             record_every: int = 10, on_step: Callable[[int], None] | None = None,
@@ -129,35 +131,32 @@ class Episode:
                 event(world, i)
             q, qd = world.hand_state()
             t1 = clock()
-            if i % MASS_MATRIX_EVERY == 0:
-                mass_matrix = world.mass_matrix(q)
-            gravity_tau = world.gravity_torques(q)
+            if i % self.model_every == 0:
+                ctl.set_mass_matrix(world.mass_matrix(q))
+                gravity_tau = world.gravity_torques(q)
+                frames = None
             t2 = clock()
-            tau = ctl.active(q, qd, ref.q[i], ref.qd[i], mass_matrix)
+            tau = ctl.active(q, qd, ref.q[i], ref.qd[i])
             if ctl.mode != "pd":
                 tau += gravity_tau
             t3 = t4 = t5 = clock()
             if grasp and i >= ref.grasp_start:
                 patches = world.contact_patches(planned=self.planned)
                 if patches.active.any():
-                    now = world.object_state()
-                    rot = quaternion_matrix(now.quaternion)
-                    inertia = (rot * world.object_inertia) @ rot.T
+                    now = world.object_state_vector()
                     t4 = clock()
                     solution = ctl.contact_forces(
-                        patches.active, patches.points - now.position, patches.normals,
-                        _target(self.com_reference[i], ref.object_velocity[i],
-                                ref.object_angular_velocity[i]),
-                        ObjectTarget(now.position, now.quaternion, now.velocity,
-                                     now.angular_velocity),
-                        world.object_mass, inertia, world.gravity)
+                        patches.active, patches.points - now[:3], patches.normals,
+                        self.object_targets[i], now, world.object_mass, world.object_inertia,
+                        world.gravity)
                     t5 = clock()
                     qp_times.append(t5 - t4)
                     qp_failures += not solution.solved
-                    on = patches.active
-                    tau += grasp_torques(solution.forces[on], solution.torsion[on],
-                                         patches.points[on], patches.normals[on],
-                                         world.link_frames(), self.chain[on])
+                    if frames is None:
+                        frames = world.link_frames(forward_kinematics=False)
+                    # patches out of contact carry zero force and torsion
+                    tau += grasp_torques(solution.forces, solution.torsion, patches.points,
+                                         patches.normals, frames, self.chain)
                 else:
                     t4 = t5 = clock()
             t6 = clock()

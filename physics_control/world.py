@@ -29,6 +29,9 @@ HAND_FRICTION = 1.0
 #: torsional friction of the soft finger pads, m: the QP's torsion lever (Bullet combines it
 #: with the object's friction coefficient)
 PAD_TORSION = TORSION_RADIUS
+#: iterations of Bullet's contact solver per step (pybullet's default is 50): 10 gives the same
+#: evaluation of the 70 mm cube grip at about half the step's cost (README, Speed)
+SOLVER_ITERATIONS = 10
 
 
 @dataclass
@@ -66,7 +69,8 @@ class SimWorld:
     """Hand + object + table in one pybullet DIRECT client, stepped at ``dt`` seconds."""
 
     def __init__(self, obj: GraspObject, mount: RootMount, object_pose: np.ndarray,
-                 dt: float = 1e-3, hand_urdf: Path | None = None) -> None:
+                 dt: float = 1e-3, hand_urdf: Path | None = None,
+                 solver_iterations: int = SOLVER_ITERATIONS) -> None:
         if not obj.mass > 0:
             raise ValueError(f"the object must have a positive mass, got {obj.mass} kg")
         self.dt, self.object, self.mount = dt, obj, mount
@@ -74,6 +78,7 @@ class SimWorld:
         c = self.client
         self.set_gravity(np.array([0.0, 0.0, -GRAVITY]))
         p.setTimeStep(dt, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=solver_iterations, physicsClientId=c)
         plane = p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c)
         self.table = p.createMultiBody(0, plane, physicsClientId=c)
         path = write_hand_urdf() if hand_urdf is None else hand_urdf
@@ -150,11 +155,15 @@ class SimWorld:
         p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
 
     def object_state(self) -> ObjectState:
+        v = self.object_state_vector()
+        return ObjectState(v[:3], v[3:7], v[7:10], v[10:])
+
+    def object_state_vector(self) -> np.ndarray:
+        """(13,) COM position, quaternion (x y z w), velocity, angular velocity."""
         c = self.client
         position, quaternion = p.getBasePositionAndOrientation(self.body, physicsClientId=c)
         velocity, angular = p.getBaseVelocity(self.body, physicsClientId=c)
-        return ObjectState(np.array(position), np.array(quaternion), np.array(velocity),
-                           np.array(angular))
+        return np.array(position + quaternion + velocity + angular)
 
     def object_pose(self) -> np.ndarray:
         """The object frame's world pose (7,)."""
@@ -184,9 +193,10 @@ class SimWorld:
     # -- hand -------------------------------------------------------------------------------
     def hand_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint positions and velocities (33,) in URDF_JOINTS order."""
-        states = np.array([s[:2] for s in p.getJointStates(self.hand, self.joints,
-                                                             physicsClientId=self.client)])
-        return states[:, 0].copy(), states[:, 1].copy()
+        states = p.getJointStates(self.hand, self.joints, physicsClientId=self.client)
+        n = len(states)
+        return (np.fromiter((s[0] for s in states), float, n),
+                np.fromiter((s[1] for s in states), float, n))
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia M(q) (33, 33)."""
@@ -198,9 +208,12 @@ class SimWorld:
         return np.array(p.calculateInverseDynamics(self.hand, q.tolist(), self._zeros,
                                                    self._zeros, physicsClientId=self.client))
 
-    def link_frames(self) -> np.ndarray:
-        """(33, 7) world position and quaternion (x y z w) of every joint's child link frame."""
-        states = p.getLinkStates(self.hand, self.joints, computeForwardKinematics=1,
+    def link_frames(self, forward_kinematics: bool = True) -> np.ndarray:
+        """(33, 7) world position and quaternion (x y z w) of every joint's child link frame;
+        without ``forward_kinematics`` as the last step left them (half the cost; stale after
+        :meth:`reset_hand`)."""
+        states = p.getLinkStates(self.hand, self.joints,
+                                 computeForwardKinematics=int(forward_kinematics),
                                  physicsClientId=self.client)
         return np.array([s[4] + s[5] for s in states])
 

@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from physics_control.controller import (grasp_torques, grasp_torques_reference, joint_gains,
-                                        stable_pd)
+                                        stable_pd, virtual_wrench)
 from physics_control.rotations import quaternion_matrix, quaternion_multiply, rotation_error
 from physics_control.hand_urdf import URDF_JOINTS
 from physics_control.root import RootMount
@@ -99,3 +99,17 @@ def test_stable_pd_solves_the_implicit_step_exactly() -> None:
     spring_damper = -kp * (q + dt * qd - q_ref) - kd * (qd - qd_ref)
     qdd = np.linalg.solve(mass + np.diag(dt * kd), spring_damper)
     assert np.allclose(tau, spring_damper - kd * dt * qdd)
+
+
+def test_virtual_wrench_matches_the_world_frame_formula() -> None:
+    rng = np.random.default_rng(3)
+    ref, now = rng.normal(size=13), rng.normal(size=13)
+    for state in (ref, now):
+        state[3:7] /= np.linalg.norm(state[3:7])
+    inertia = np.array([1e-4, 2e-4, 3e-4])
+    force, torque = virtual_wrench(ref, now, 0.2, inertia, (5.0, 0.5, 7.0, 0.7))
+    assert np.allclose(force, 0.2 * (5.0 * (ref[:3] - now[:3]) - 0.5 * (now[7:10] - ref[7:10])))
+    rot = Rotation.from_quat(now[3:7]).as_matrix()
+    error = (Rotation.from_quat(ref[3:7]) * Rotation.from_quat(now[3:7]).inv()).as_rotvec()
+    accel = 7.0 * error - 0.7 * (now[10:] - ref[10:])
+    assert np.allclose(torque, rot @ np.diag(inertia) @ rot.T @ accel)
