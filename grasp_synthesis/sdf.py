@@ -14,6 +14,7 @@ Distances are positive outside, negative inside, in metres.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import trimesh
@@ -69,27 +70,51 @@ def _column_parity(triangles, x0, y0, h, nx, ny, nz, z0, inside):
 
 
 @njit(cache=True)
-def _ray_parity(points, triangles, out):
-    """out[k] = points[k] is inside (number of triangles above it along +z is odd)."""
+def _ray_parity(points, triangles, cell_start, cell_triangles, x0, y0, inv_cell, nx, ny, out):
+    """out[k] = points[k] is inside (number of triangles above it along +z is odd); only the
+    triangles binned to the point's xy cell (:func:`_bin_triangles`) are tested."""
     for k in range(points.shape[0]):
         px, py, pz = points[k, 0], points[k, 1], points[k, 2]
+        i, j = int(np.floor((px - x0) * inv_cell)), int(np.floor((py - y0) * inv_cell))
         crossings = 0
-        for t in range(triangles.shape[0]):
-            ax, ay, az = triangles[t, 0, 0], triangles[t, 0, 1], triangles[t, 0, 2]
-            bx, by, bz = triangles[t, 1, 0], triangles[t, 1, 1], triangles[t, 1, 2]
-            cx, cy, cz = triangles[t, 2, 0], triangles[t, 2, 1], triangles[t, 2, 2]
-            if max(az, bz, cz) < pz or px < min(ax, bx, cx) or px > max(ax, bx, cx) \
-                    or py < min(ay, by, cy) or py > max(ay, by, cy):
-                continue
-            det = (by - cy) * (ax - cx) + (cx - bx) * (ay - cy)
-            if abs(det) < 1e-18:
-                continue
-            l1 = ((by - cy) * (px - cx) + (cx - bx) * (py - cy)) / det
-            l2 = ((cy - ay) * (px - cx) + (ax - cx) * (py - cy)) / det
-            l3 = 1.0 - l1 - l2
-            if l1 >= 0.0 and l2 >= 0.0 and l3 >= 0.0 and l1 * az + l2 * bz + l3 * cz > pz:
-                crossings += 1
+        if 0 <= i < nx and 0 <= j < ny:
+            for c in range(cell_start[i * ny + j], cell_start[i * ny + j + 1]):
+                t = cell_triangles[c]
+                ax, ay, az = triangles[t, 0, 0], triangles[t, 0, 1], triangles[t, 0, 2]
+                bx, by, bz = triangles[t, 1, 0], triangles[t, 1, 1], triangles[t, 1, 2]
+                cx, cy, cz = triangles[t, 2, 0], triangles[t, 2, 1], triangles[t, 2, 2]
+                if max(az, bz, cz) < pz or px < min(ax, bx, cx) or px > max(ax, bx, cx) \
+                        or py < min(ay, by, cy) or py > max(ay, by, cy):
+                    continue
+                det = (by - cy) * (ax - cx) + (cx - bx) * (ay - cy)
+                if abs(det) < 1e-18:
+                    continue
+                l1 = ((by - cy) * (px - cx) + (cx - bx) * (py - cy)) / det
+                l2 = ((cy - ay) * (px - cx) + (ax - cx) * (py - cy)) / det
+                l3 = 1.0 - l1 - l2
+                if l1 >= 0.0 and l2 >= 0.0 and l3 >= 0.0 and l1 * az + l2 * bz + l3 * cz > pz:
+                    crossings += 1
         out[k] = crossings % 2 == 1
+
+
+@njit(cache=True)
+def _bin_triangles(lo, hi, x0, y0, inv_cell, nx, ny):
+    """CSR lists (cell_start (nx*ny + 1,), cell_triangles) of the triangles whose xy bounding
+    box (lo, hi (t, 2)) overlaps each cell of an xy grid."""
+    counts = np.zeros(nx * ny + 1, dtype=np.int64)
+    for t in range(lo.shape[0]):
+        for i in range(int((lo[t, 0] - x0) * inv_cell), int((hi[t, 0] - x0) * inv_cell) + 1):
+            for j in range(int((lo[t, 1] - y0) * inv_cell), int((hi[t, 1] - y0) * inv_cell) + 1):
+                counts[i * ny + j + 1] += 1
+    start = np.cumsum(counts)
+    fill = start[:-1].copy()
+    members = np.empty(start[-1], dtype=np.int64)
+    for t in range(lo.shape[0]):
+        for i in range(int((lo[t, 0] - x0) * inv_cell), int((hi[t, 0] - x0) * inv_cell) + 1):
+            for j in range(int((lo[t, 1] - y0) * inv_cell), int((hi[t, 1] - y0) * inv_cell) + 1):
+                members[fill[i * ny + j]] = t
+                fill[i * ny + j] += 1
+    return start, members
 
 
 @njit(cache=True, inline="always")
@@ -179,6 +204,33 @@ def _closest_among(points, triangles, candidates, distance, closest):
 
 #: meshes with at most this many triangles are searched exhaustively
 _BRUTE_FORCE_TRIANGLES = 1024
+#: cells along the longer horizontal side of the parity rays' triangle bins
+_PARITY_CELLS = 48
+
+
+@dataclass(frozen=True)
+class _MeshIndex:
+    """A mesh's search structures, built once per mesh: its triangles, a tree of their
+    centroids with the largest centroid-to-corner radius, and xy bins for the parity rays."""
+
+    triangles: np.ndarray
+    tree: cKDTree
+    reach: float
+    bins: tuple
+
+
+@lru_cache(maxsize=32)
+def _index(mesh: trimesh.Trimesh) -> _MeshIndex:
+    triangles = np.ascontiguousarray(mesh.triangles)
+    centroids = triangles.mean(axis=1)
+    reach = float(np.linalg.norm(triangles - centroids[:, None], axis=2).max())
+    lo, hi = triangles[:, :, :2].min(axis=1), triangles[:, :, :2].max(axis=1)
+    x0, y0 = lo.min(axis=0)
+    cell = float((hi.max(axis=0) - lo.min(axis=0)).max()) / _PARITY_CELLS + 1e-12
+    nx, ny = (int((hi.max(axis=0) - lo.min(axis=0))[a] / cell) + 1 for a in range(2))
+    start, members = _bin_triangles(lo, hi, x0, y0, 1.0 / cell, nx, ny)
+    return _MeshIndex(triangles, cKDTree(centroids), reach,
+                      (start, members, float(x0), float(y0), 1.0 / cell, nx, ny))
 
 
 def unsigned_distance(mesh: trimesh.Trimesh, points: np.ndarray,
@@ -191,24 +243,22 @@ def unsigned_distance(mesh: trimesh.Trimesh, points: np.ndarray,
     times as many candidates.
     """
     points = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 3))
-    triangles = np.ascontiguousarray(mesh.triangles)
+    index = _index(mesh)
+    triangles = index.triangles
     distance, closest = np.empty(len(points)), np.empty((len(points), 3))
     if len(triangles) <= _BRUTE_FORCE_TRIANGLES:
         every = np.broadcast_to(np.arange(len(triangles)), (len(points), len(triangles)))
         _closest_among(points, triangles, np.ascontiguousarray(every), distance, closest)
         return distance, closest
-    centroids = triangles.mean(axis=1)
-    reach = float(np.linalg.norm(triangles - centroids[:, None], axis=2).max())
-    tree = cKDTree(centroids)
     todo = np.arange(len(points))
     while len(todo):
         k = min(k, len(triangles))
-        near, idx = tree.query(points[todo], k=k)
+        near, idx = index.tree.query(points[todo], k=k)
         near, idx = near.reshape(len(todo), k), idx.reshape(len(todo), k)
         d, c = np.empty(len(todo)), np.empty((len(todo), 3))
         _closest_among(points[todo], triangles, np.ascontiguousarray(idx, dtype=np.int64), d, c)
         distance[todo], closest[todo] = d, c
-        todo = todo[d > near[:, -1] - reach] if k < len(triangles) else todo[:0]
+        todo = todo[d > near[:, -1] - index.reach] if k < len(triangles) else todo[:0]
         k *= 4
     return distance, closest
 
@@ -219,7 +269,8 @@ def inside(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
     out = np.zeros(len(points), dtype=np.bool_)
     jittered = points.copy()
     jittered[:, :2] += _RAY_JITTER
-    _ray_parity(jittered, np.ascontiguousarray(mesh.triangles), out)
+    index = _index(mesh)
+    _ray_parity(jittered, index.triangles, *index.bins, out)
     return out
 
 

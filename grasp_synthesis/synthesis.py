@@ -81,6 +81,7 @@ def _yaw_frame(obj: GraspObject, yaw: float) -> np.ndarray:
 
 @dataclass
 class _Attempt:
+    grip: str
     q: np.ndarray            # grasp pose, object frame
     yaw: float
     alpha: np.ndarray
@@ -201,22 +202,49 @@ class Synthesizer:
                   f"LP {'feasible' if lp.feasible else 'infeasible'}")
         return penetration, float(distance.max() * 1000), lp, tuple(contacts), reason
 
-    def close(self, obj: GraspObject, grip: str, weights: Weights = Weights(), seed: int = 0,
-              yaw0: float = 0.0, refine: bool = True, candidates: int = CANDIDATES) -> _Attempt:
-        """The best acceptable grasp of one grip among the ``candidates`` best particles of the
-        last generation, or the best failure (``reason`` non-empty)."""
-        model = self.models[grip]
+    def close(self, obj: GraspObject, grips: str | tuple[str, ...], weights: Weights = Weights(),
+              seed: int = 0, yaw0: float = 0.0, refine: bool = True,
+              candidates: int = CANDIDATES) -> _Attempt:
+        """The best acceptable grasp among the ``candidates`` best particles of one swarm over
+        ``grips`` (one grip or several), or the best failure (``reason`` non-empty).
+
+        Several grips share the :data:`SWARM` particles: each particle is seeded from its grip's
+        GMM prior, keeps its grip and follows the best particle of that grip; the candidates
+        are taken best first of each grip in turn (the priors' densities, of different
+        dimensions, do not rank grips against each other)."""
+        grips = (grips,) if isinstance(grips, str) else tuple(grips)
+        models = [self.models[g] for g in grips]
         field, _ = self.field(obj)
         rng = np.random.default_rng(seed)
-        m, k = model.n_alpha, model.n_gamma
-        energy = self.objective(obj, field, model, weights, yaw0)
-        initial = np.hstack([model.sample(rng, SWARM), yaw0 + rng.normal(0, 0.6, (SWARM, 1))])
-        lower = np.concatenate([np.full(m + k, -3.0), [yaw0 - np.pi]])
-        upper = np.concatenate([np.full(m + k, 3.0), [yaw0 + np.pi]])
-        swarm = minimize(energy, initial, lower, upper, GENERATIONS, rng)
-        order = np.argsort(swarm.energies)
+        counts = np.diff(np.round(np.linspace(0, SWARM, len(grips) + 1)).astype(int))
+        owner = np.repeat(np.arange(len(grips)), counts)
+        dims = [m.n_alpha + m.n_gamma for m in models]
+        initial, lower, upper = (np.zeros((SWARM, max(dims) + 1)) for _ in range(3))
+        for g, (model, d) in enumerate(zip(models, dims)):
+            rows = owner == g
+            initial[rows, :d] = model.sample(rng, counts[g])
+            lower[rows, :d], upper[rows, :d] = -3.0, 3.0
+        initial[:, -1] = yaw0 + rng.normal(0, 0.6, SWARM)
+        lower[:, -1], upper[:, -1] = yaw0 - np.pi, yaw0 + np.pi
+        objectives = [self.objective(obj, field, m, weights, yaw0) for m in models]
+
+        def energy(x: np.ndarray) -> np.ndarray:
+            out = np.empty(len(x))
+            for g, (objective, d) in enumerate(zip(objectives, dims)):
+                rows = owner == g
+                out[rows] = objective(np.hstack([x[rows, :d], x[rows, -1:]]))
+            return out
+
+        swarm = minimize(energy, initial, lower, upper, GENERATIONS, rng, groups=owner)
+        order = np.argsort(swarm.energies, kind="stable")
+        rank_in_grip = np.empty(SWARM, dtype=int)
+        for g in range(len(grips)):
+            mine = order[owner[order] == g]
+            rank_in_grip[mine] = np.arange(len(mine))
         best = None
-        for rank in order[:candidates]:
+        for rank in order[np.argsort(rank_in_grip[order], kind="stable")][:candidates]:
+            model, grip = models[owner[rank]], grips[owner[rank]]
+            m, k = model.n_alpha, model.n_gamma
             x = swarm.positions[rank]
             alpha, gamma, yaw = x[:m], x[m:m + k], float(x[-1])
             grasp = model.final_poses(alpha[None], np.array([1.0]))[0, 0]
@@ -230,7 +258,7 @@ class Synthesizer:
                                      exact=lambda p: exact_signed_distance(obj.mesh, p),
                                      iterations=2, exact_iterations=4)
                 pen, contact, lp, contacts, reason = self._check(obj, field, model, q_obj)
-            attempt = _Attempt(q_obj, yaw, alpha, gamma, pen, contact, lp, contacts,
+            attempt = _Attempt(grip, q_obj, yaw, alpha, gamma, pen, contact, lp, contacts,
                                float(swarm.energies[rank]), reason)
             if not reason:
                 return attempt
@@ -266,27 +294,25 @@ class Synthesizer:
         _, sdf_ms = self.field(obj)
         started, cpu = time.perf_counter(), time.process_time()
         ranked = self.rank_grips(obj) if grip == "auto" else [grip]
-        attempts, good = {}, {}
-        # auto: the best-matching grips first, the rest only when none of those passes
-        for batch in (ranked[:AUTO_GRIPS], ranked[AUTO_GRIPS:]):
-            for g in batch:
-                attempts[g] = self.close(obj, g, weights, seed, refine=refine)
-            good = {g: a for g, a in attempts.items() if not a.reason}
-            if good:
+        # auto: one swarm over the best-matching grips; only if none passes (the fallback),
+        # a swarm of its own for each other grip in turn
+        failures = []
+        for grips in [tuple(ranked[:AUTO_GRIPS]), *((g,) for g in ranked[AUTO_GRIPS:])]:
+            attempt = self.close(obj, grips, weights, seed, refine=refine)
+            if not attempt.reason:
                 break
+            failures.append(attempt)
         closing_ms = 1000 * (time.perf_counter() - started)
         closing_cpu_ms = 1000 * (time.process_time() - cpu)
-        if not good:
-            detail = "; ".join(f"{g}: {a.reason}" for g, a in attempts.items())
+        if attempt.reason:
+            detail = "; ".join(f"{a.grip}: {a.reason}" for a in failures)
             heavy = all(a.penetration_mm <= MAX_PENETRATION_MM and a.contact_mm <= MAX_CONTACT_MM
-                        for a in attempts.values())
+                        for a in failures)
             lead = (f"no grasp can hold {obj.mass:g} kg at friction {obj.friction:g} (LP of "
                     "Eq. III.10-16 infeasible: too heavy or too slippery)" if heavy
                     else "no collision-free grasp in contact was found")
             raise GraspSynthesisError(f"{lead}; best candidates: {detail}")
-        # several grips pass: the one that holds the object with the least total normal force
-        grip = min(good, key=lambda g: good[g].lp.total_normal_force)
-        attempt = good[grip]
+        grip = attempt.grip
         return self.assemble(obj, grip, attempt, world_obj, target,
                              {"closing": closing_ms, "closing_cpu": closing_cpu_ms, "sdf": sdf_ms})
 

@@ -132,3 +132,20 @@ def test_exact_distance_matches_trimesh_over_every_triangle(spec: str) -> None:
         reference = trimesh.triangles.closest_point(tri, np.repeat(p[None], len(tri), axis=0))
         assert d == pytest.approx(np.linalg.norm(reference - p, axis=1).min(), abs=1e-9)
     np.testing.assert_allclose(np.linalg.norm(closest - points, axis=1), distance, atol=1e-12)
+
+
+def test_binned_inside_test_equals_parity_over_every_triangle() -> None:
+    from grasp_synthesis.sdf import _RAY_JITTER, _ray_parity
+
+    mesh = parse_object_spec("urdf:duck_vhacd.urdf").mesh
+    rng = np.random.default_rng(6)
+    points = np.vstack([mesh.sample(500) + rng.normal(0, 0.002, (500, 3)),
+                        rng.uniform(mesh.bounds[0] - 0.01, mesh.bounds[1] + 0.01, (500, 3))])
+    triangles = np.ascontiguousarray(mesh.triangles)
+    reference = np.zeros(len(points), dtype=np.bool_)
+    jittered = points + np.r_[_RAY_JITTER, 0.0]
+    # one cell holding every triangle: the plain ray parity
+    _ray_parity(jittered, triangles, np.array([0, len(triangles)]), np.arange(len(triangles)),
+                0.0, 0.0, 0.0, 1, 1, reference)
+    assert 100 < reference.sum() < 900
+    np.testing.assert_array_equal(inside(mesh, points), reference)
