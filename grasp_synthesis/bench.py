@@ -3,7 +3,8 @@
 Synthesises grasps of objects outside the database (each grip on each object, several seeds)
 after a warm-up, timing each phase by wall clock and by this process's CPU time (robust to the
 other work on the shared machine; the verdict uses the CPU time). Targets: closing <= 220 ms
-per grasp (the paper's GPU figure), reaching and manipulation <= 1 ms each (medians). The
+per grasp (the paper's GPU figure) for a single grip and for ``auto`` (one swarm over several
+grips), reporting both, reaching and manipulation <= 1 ms each (medians). The
 baseline in the same run is one swarm generation scored with exact mesh distances instead of
 the precomputed signed distance field (Sec. III.4.1.4's reason for the field).
 """
@@ -19,7 +20,7 @@ from handgrasp.bench.report import BenchResult, format_table, latency_summary, v
 
 CLOSING_TARGET_MS, EDIT_TARGET_MS = 220.0, 1.0
 OBJECTS = ("cube:0.07", "cylinder:0.03:0.1")
-GRIPS = ("spherical", "tripod", "pinch_thumb_middle", "all_but_index")
+GRIPS = ("spherical", "tripod", "pinch_thumb_middle", "all_but_index", "auto")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -51,7 +52,8 @@ def run(args: argparse.Namespace) -> BenchResult:
 
     synth = default_synthesizer()
     synth.threads = args.threads
-    rows, closing_cpu, closing_wall, reach, carry, failures = [], [], [], [], [], 0
+    rows, reach, carry, failures = [], [], [], 0
+    closing_cpu, closing_wall = {"single": [], "auto": []}, {"single": [], "auto": []}
     for spec in args.objects:
         obj = parse_object_spec(spec)
         synth.field(obj)
@@ -68,28 +70,38 @@ def run(args: argparse.Namespace) -> BenchResult:
                     rows.append([spec, grip, seed, "failed", "", "", ""])
                     continue
                 t = plan.timings_ms
-                closing_wall.append(t["closing"])
-                closing_cpu.append(t["closing_cpu"])
+                kind = "auto" if grip == "auto" else "single"
+                closing_wall[kind].append(t["closing"])
+                closing_cpu[kind].append(t["closing_cpu"])
                 reach.append(t["reaching"])
                 carry.append(t["manipulation"])
-                rows.append([spec, grip, seed, f"{t['closing']:.0f}", f"{t['closing_cpu']:.0f}",
+                shown = f"auto -> {plan.grip}" if grip == "auto" else grip
+                rows.append([spec, shown, seed, f"{t['closing']:.0f}", f"{t['closing_cpu']:.0f}",
                              f"{t['reaching']:.3f}", f"{t['manipulation']:.3f}"])
     obj = parse_object_spec(args.objects[0])
-    baseline_ms = _exact_generation_ms(synth, obj, args.grips[0])
-    grid_ms = _grid_generation_ms(synth, obj, args.grips[0])
-    summary = {"closing_wall_ms": latency_summary(closing_wall),
-               "closing_cpu_ms": latency_summary(closing_cpu),
-               "reaching_ms": latency_summary(reach), "manipulation_ms": latency_summary(carry)}
-    closing_ok = bool(closing_cpu) and summary["closing_cpu_ms"]["p50_ms"] <= CLOSING_TARGET_MS
+    single = [g for g in args.grips if g != "auto"] or ["tripod"]
+    baseline_ms = _exact_generation_ms(synth, obj, single[0])
+    grid_ms = _grid_generation_ms(synth, obj, single[0])
+    summary = {"reaching_ms": latency_summary(reach), "manipulation_ms": latency_summary(carry)}
+    closing_ok, closing_rows = True, []
+    for kind in ("single", "auto"):
+        if not closing_cpu[kind]:
+            continue
+        cpu, wall = latency_summary(closing_cpu[kind]), latency_summary(closing_wall[kind])
+        summary[f"closing_{kind}_cpu_ms"], summary[f"closing_{kind}_wall_ms"] = cpu, wall
+        ok = cpu["p50_ms"] <= CLOSING_TARGET_MS
+        closing_ok &= ok
+        label = "single grip" if kind == "single" else "auto (one swarm over grips)"
+        closing_rows += [[f"closing CPU, {label} <= 220 ms", f"{cpu['p50_ms']:.0f}",
+                          f"{cpu['p90_ms']:.0f}", verdict(ok)],
+                         [f"closing wall clock, {label} (shared machine)",
+                          f"{wall['p50_ms']:.0f}", f"{wall['p90_ms']:.0f}", ""]]
+    closing_ok &= bool(closing_rows)
     reach_ok = bool(reach) and summary["reaching_ms"]["p50_ms"] <= EDIT_TARGET_MS
     carry_ok = bool(carry) and summary["manipulation_ms"]["p50_ms"] <= EDIT_TARGET_MS
     text = format_table(["object", "grip", "seed", "closing ms", "closing CPU ms", "reaching ms",
                          "manipulation ms"], rows)
-    text += "\n" + format_table(["target", "p50", "p90", "verdict"], [
-        ["closing CPU <= 220 ms", f"{summary['closing_cpu_ms']['p50_ms']:.0f}",
-         f"{summary['closing_cpu_ms']['p90_ms']:.0f}", verdict(closing_ok)],
-        ["closing wall clock (shared machine)", f"{summary['closing_wall_ms']['p50_ms']:.0f}",
-         f"{summary['closing_wall_ms']['p90_ms']:.0f}", ""],
+    text += "\n" + format_table(["target", "p50", "p90", "verdict"], closing_rows + [
         ["reaching <= 1 ms", f"{summary['reaching_ms']['p50_ms']:.3f}",
          f"{summary['reaching_ms']['p90_ms']:.3f}", verdict(reach_ok)],
         ["manipulation <= 1 ms", f"{summary['manipulation_ms']['p50_ms']:.3f}",

@@ -7,8 +7,11 @@ Quality: every grip mode (and ``auto``) on every evaluation object: the final gr
 penetration, farthest contact point, LP feasibility, or the reason the request failed.
 Ablation: the swarm's best particle with the full energy and with the collision term, E1 or
 E2 dropped, before IK (``--ablation-refine``: after IK) and without the acceptance filter:
-penetration, contact distance and LP feasibility rate, and with ``--physics`` the lift-and-hold
-test of :mod:`physics_control.evaluation`. Writes ``quality.json``/``quality.md`` (and
+penetration, contact distance, LP feasibility rate, the LP's stability figures (the largest
+multiple of the weight the contacts hold, :func:`feasibility.load_capacity`, and the least
+total normal force per unit weight), each variant's capacity against the full energy's on the
+same runs (paired, Wilcoxon signed-rank), and with ``--physics`` the lift-and-hold test of
+:mod:`physics_control.evaluation`. Writes ``quality.json``/``quality.md`` (and
 ``ablation.*``) to ``--out``.
 """
 
@@ -19,7 +22,10 @@ import json
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import wilcoxon
 from tqdm import tqdm
+
+from .feasibility import GRAVITY, load_capacity
 
 from .grips import GRIPS
 from .objects import parse_object_spec
@@ -59,27 +65,45 @@ def ablation(objects, grips, seeds: int = 2, physics: bool = False,
     """Per energy variant: mean penetration, contact distance, LP feasibility rate (and the
     physics hold rate) of the optimiser's own best grasp (after IK when ``refine``)."""
     synth = default_synthesizer()
-    out = {}
+    out, capacities = {}, {}
     for name, weights in ABLATIONS.items():
         rows = []
         for spec, grip, seed in tqdm([(o, g, s) for o in objects for g in grips for s in range(seeds)],
                                      desc=f"ablation {name}"):
             obj = parse_object_spec(spec)
             attempt = synth.close(obj, grip, weights, seed, refine=refine, candidates=1)
+            surface = np.array([c.surface_point for c in attempt.contacts])
+            weight = obj.mass * GRAVITY
             row = {"penetration_mm": attempt.penetration_mm, "contact_mm": attempt.contact_mm,
-                   "lp": attempt.lp.feasible}
+                   "lp": attempt.lp.feasible,
+                   "capacity": load_capacity(surface, attempt.normals, obj.center_of_mass,
+                                             obj.mass, obj.friction),
+                   "force_per_weight": attempt.lp.total_normal_force / weight}
             if physics:
                 row["held"] = _held(synth, obj, grip, attempt)
             rows.append(row)
+        capacities[name] = np.array([r["capacity"] for r in rows])
+        feasible = [r["force_per_weight"] for r in rows if r["lp"]]
         summary = {"runs": len(rows),
                    "mean_penetration_mm": float(np.mean([r["penetration_mm"] for r in rows])),
                    "penetrating_rate": float(np.mean([r["penetration_mm"] > 1.0 for r in rows])),
                    "mean_contact_mm": float(np.mean([r["contact_mm"] for r in rows])),
-                   "lp_feasible_rate": float(np.mean([r["lp"] for r in rows]))}
+                   "lp_feasible_rate": float(np.mean([r["lp"] for r in rows])),
+                   "mean_load_capacity": float(np.mean(capacities[name])),
+                   "median_load_capacity": float(np.median(capacities[name])),
+                   "capacity_below_full_rate": float(np.mean(capacities[name]
+                                                             < capacities["full"] - 1e-9)),
+                   "capacity_vs_full_p": _paired_p(capacities[name], capacities["full"]),
+                   "mean_force_per_weight": float(np.mean(feasible)) if feasible else np.nan}
         if physics:
             summary["physics_hold_rate"] = float(np.mean([r["held"] for r in rows]))
         out[name] = summary
     return out
+
+
+def _paired_p(a: np.ndarray, b: np.ndarray) -> float:
+    """Two-sided Wilcoxon signed-rank p of paired samples (1 when they never differ)."""
+    return float(wilcoxon(a, b).pvalue) if np.any(np.abs(a - b) > 1e-9) else 1.0
 
 
 def _held(synth, obj, grip, attempt) -> bool:

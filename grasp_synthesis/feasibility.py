@@ -36,18 +36,12 @@ def _tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t1, np.cross(n, t1)
 
 
-def feasibility(points: np.ndarray, normals: np.ndarray, center_of_mass: np.ndarray,
-                mass: float, friction: float, max_force: float = MAX_PATCH_FORCE) -> Feasibility:
-    """Can contacts at points (k, 3) with outward object normals (k, 3) hold the object still?
-
-    All in the object frame with z up (gravity along -z)."""
-    points = np.asarray(points, dtype=float).reshape(-1, 3)
-    normals = np.asarray(normals, dtype=float).reshape(-1, 3)
-    k = len(points)
-    if k == 0:
-        return Feasibility(False, np.zeros(0), 0.0, "no contacts")
+def _wrench_columns(points: np.ndarray, normals: np.ndarray, center_of_mass: np.ndarray,
+                    friction: float) -> tuple[np.ndarray, np.ndarray]:
+    """The wrench (6, n_vars) of every pyramid edge at every patch point, and each variable's
+    contact (n_vars,)."""
     columns, owners = [], []
-    for c in range(k):
+    for c in range(len(points)):
         n = normals[c] / np.linalg.norm(normals[c])
         t1, t2 = _tangents(n)
         edges = [-n + friction * (np.cos(a) * t1 + np.sin(a) * t2)
@@ -58,9 +52,21 @@ def feasibility(points: np.ndarray, normals: np.ndarray, center_of_mass: np.ndar
             for e in edges:
                 columns.append(np.concatenate([e, np.cross(r, e)]))
                 owners.append(c)
-    a_eq = np.array(columns).T                        # (6, n_vars): force and torque rows
+    return np.array(columns).T, np.array(owners)
+
+
+def feasibility(points: np.ndarray, normals: np.ndarray, center_of_mass: np.ndarray,
+                mass: float, friction: float, max_force: float = MAX_PATCH_FORCE) -> Feasibility:
+    """Can contacts at points (k, 3) with outward object normals (k, 3) hold the object still?
+
+    All in the object frame with z up (gravity along -z)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    normals = np.asarray(normals, dtype=float).reshape(-1, 3)
+    k = len(points)
+    if k == 0:
+        return Feasibility(False, np.zeros(0), 0.0, "no contacts")
+    a_eq, owners = _wrench_columns(points, normals, center_of_mass, friction)
     b_eq = np.array([0, 0, mass * GRAVITY, 0, 0, 0])  # the contacts carry the weight
-    owners = np.array(owners)
     a_ub = np.array([(owners == c).astype(float) for c in range(k)])
     result = linprog(np.ones(len(owners)), A_ub=a_ub, b_ub=np.full(k, max_force), A_eq=a_eq,
                      b_eq=b_eq, bounds=(0, None), method="highs")
@@ -68,3 +74,24 @@ def feasibility(points: np.ndarray, normals: np.ndarray, center_of_mass: np.ndar
         return Feasibility(False, np.zeros(k), 0.0, result.message)
     forces = a_ub @ result.x
     return Feasibility(True, forces, float(forces.sum()), "feasible")
+
+
+def load_capacity(points: np.ndarray, normals: np.ndarray, center_of_mass: np.ndarray,
+                  mass: float, friction: float, max_force: float = MAX_PATCH_FORCE) -> float:
+    """The largest multiple s of the object's weight the contacts can hold (the LP of
+    :func:`feasibility` with the weight scaled by s, s maximised): >= 1 iff feasible, 0 when
+    the contacts cannot carry any weight. A stability margin: the extra load before it slips."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    normals = np.asarray(normals, dtype=float).reshape(-1, 3)
+    k = len(points)
+    if k == 0:
+        return 0.0
+    wrenches, owners = _wrench_columns(points, normals, center_of_mass, friction)
+    weight = np.array([0, 0, mass * GRAVITY, 0, 0, 0])
+    a_eq = np.hstack([wrenches, -weight[:, None]])     # wrenches lambda = s * weight
+    a_ub = np.array([np.append(owners == c, 0.0) for c in range(k)], dtype=float)
+    cost = np.zeros(len(owners) + 1)
+    cost[-1] = -1.0
+    result = linprog(cost, A_ub=a_ub, b_ub=np.full(k, max_force), A_eq=a_eq, b_eq=np.zeros(6),
+                     bounds=(0, None), method="highs")
+    return float(result.x[-1]) if result.status == 0 else 0.0

@@ -90,6 +90,7 @@ class _Attempt:
     contact_mm: float
     lp: Feasibility
     contacts: tuple[Contact, ...]
+    normals: np.ndarray      # (n, 3) outward surface normals at the contacts, object frame
     energy: float
     reason: str
 
@@ -174,8 +175,9 @@ class Synthesizer:
         return energy
 
     def _check(self, obj, field, model, q_obj) -> tuple[float, float, Feasibility,
-                                                        tuple[Contact, ...], str]:
-        """Exact penetration (mm), farthest contact (mm), LP result, contacts, reason."""
+                                                        tuple[Contact, ...], np.ndarray, str]:
+        """Exact penetration (mm), farthest contact (mm), LP result, contacts, their surface
+        normals, reason."""
         vertices = self.hand.vertices(q_obj)
         near = np.flatnonzero(field(vertices) < 0.005)
         signed = exact_signed_distance(obj.mesh, vertices[near]) if len(near) else np.zeros(1)
@@ -200,7 +202,7 @@ class Synthesizer:
                   f"penetration {penetration:.2f} mm, "
                   f"farthest contact {distance.max() * 1000:.2f} mm, "
                   f"LP {'feasible' if lp.feasible else 'infeasible'}")
-        return penetration, float(distance.max() * 1000), lp, tuple(contacts), reason
+        return penetration, float(distance.max() * 1000), lp, tuple(contacts), normals, reason
 
     def close(self, obj: GraspObject, grips: str | tuple[str, ...], weights: Weights = Weights(),
               seed: int = 0, yaw0: float = 0.0, refine: bool = True,
@@ -252,14 +254,14 @@ class Synthesizer:
             if refine:
                 q_obj = refine_grasp(self.hand, q_obj, self.contact_groups(grip), field,
                                      exact=lambda p: exact_signed_distance(obj.mesh, p))
-            pen, contact, lp, contacts, reason = self._check(obj, field, model, q_obj)
+            pen, contact, lp, contacts, normals, reason = self._check(obj, field, model, q_obj)
             if refine and reason and pen <= _RETRY_MM and contact <= _RETRY_MM:
                 q_obj = refine_grasp(self.hand, q_obj, self.contact_groups(grip), field,
                                      exact=lambda p: exact_signed_distance(obj.mesh, p),
                                      iterations=2, exact_iterations=4)
-                pen, contact, lp, contacts, reason = self._check(obj, field, model, q_obj)
+                pen, contact, lp, contacts, normals, reason = self._check(obj, field, model, q_obj)
             attempt = _Attempt(grip, q_obj, yaw, alpha, gamma, pen, contact, lp, contacts,
-                               float(swarm.energies[rank]), reason)
+                               normals, float(swarm.energies[rank]), reason)
             if not reason:
                 return attempt
             if best is None or (pen + contact) < (best.penetration_mm + best.contact_mm):

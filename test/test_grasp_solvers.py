@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from grasp_synthesis.editing import laplacian_edit
-from grasp_synthesis.feasibility import feasibility
+from grasp_synthesis.feasibility import feasibility, load_capacity
 from grasp_synthesis.motion_model import fit_closing_model, resample, time_warp
 from grasp_synthesis.pso import minimize
 
@@ -26,6 +26,17 @@ def test_too_heavy_or_too_slippery_is_infeasible() -> None:
     assert not feasibility(points, normals, COM, 3.0, 0.8).feasible   # > 2 x 15 N x mu
     assert not feasibility(points, normals, COM, 0.1, 0.01).feasible
     assert feasibility(points, normals, COM, 2.0, 0.8).feasible
+
+
+def test_load_capacity_is_the_weight_multiple_at_the_feasibility_limit() -> None:
+    points, normals = [[-0.03, 0, 0], [0.03, 0, 0]], [[-1, 0, 0], [1, 0, 0]]
+    capacity = load_capacity(points, normals, COM, 0.1, 0.8)
+    # each pad's pyramid has an edge along z: 2 pads x 15 N x mu carry the weight
+    assert capacity == pytest.approx(2 * 15.0 * 0.8 / (0.1 * 9.81), rel=1e-6)
+    assert feasibility(points, normals, COM, 0.1 * capacity * 0.99, 0.8).feasible
+    assert not feasibility(points, normals, COM, 0.1 * capacity * 1.01, 0.8).feasible
+    adjacent = [[-0.03, 0, 0], [0, 0.03, 0]], [[-1, 0, 0], [0, 1, 0]]
+    assert load_capacity(*adjacent, COM, 0.1, 0.8) < 1.0
 
 
 def test_laplacian_edit_meets_the_boundaries_and_keeps_the_detail() -> None:
