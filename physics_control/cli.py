@@ -35,7 +35,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--friction", type=float, help="object friction coefficient")
     parser.add_argument("--controller", choices=MODES, default="full")
     parser.add_argument("--object-gains", type=float, nargs=2, metavar=("KP", "KD"),
-                        help="virtual-force gains per unit mass/inertia (default Table III.1: 5 0.5)")
+                        help="virtual-force gains per unit mass/inertia at friction 1, scaled by the "
+                             "object's friction (default 1000 60; Table III.1: 5 0.5)")
     parser.add_argument("--grip-floor", type=float, default=None, metavar="WEIGHTS",
                         help="least normal force per contact patch in object weights "
                              "(default physics_control.episode.GRIP_FLOOR; 0: the paper's QP)")
@@ -113,9 +114,9 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _gains(object_gains: list[float] | None) -> dict[str, tuple[float, float]]:
-    from .controller import TABLE_III_1
+    from .controller import CONTROL_GAINS
 
-    table = dict(TABLE_III_1)
+    table = dict(CONTROL_GAINS)
     if object_gains is not None:
         table["object_translate"] = table["object_rotate"] = tuple(object_gains)
     return table

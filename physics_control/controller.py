@@ -38,6 +38,12 @@ TABLE_III_1: dict[str, tuple[float, float]] = {
     "pinky1": (4.0, 0.4), "pinky2": (3.0, 0.1), "pinky3": (2.0, 0.1),
     "object_translate": (5.0, 0.5), "object_rotate": (5.0, 0.5),
 }
+#: the controller's default gains: Table III.1 for the joints; the object's virtual-force gains
+#: (Eq. III.22, per unit mass / inertia, given at friction 1 and scaled by the object's friction
+#: coefficient in GraspController) raised from the paper's 5 / 0.5, with which the hand's root
+#: PD alone resisted a falling ball (README, Choices)
+CONTROL_GAINS: dict[str, tuple[float, float]] = {
+    **TABLE_III_1, "object_translate": (1000.0, 60.0), "object_rotate": (1000.0, 60.0)}
 _TRANSVERSE = 0.7  # |cos| between a patch normal and gravity below which it squeezes across
 _JOINT_RANK = {"tm": 1, "mcp": 1, "pip": 2, "dip": 3, "ip": 3}
 
@@ -223,6 +229,14 @@ def grasp_torques_reference(forces: np.ndarray, torsion: np.ndarray, points: np.
     return tau
 
 
+@njit(cache=True, nogil=True)
+def _floors_kernel(normals, gravity, floor, transverse, out):
+    g = max(np.sqrt(gravity[0] ** 2 + gravity[1] ** 2 + gravity[2] ** 2), 1e-9)
+    for k in range(normals.shape[0]):
+        along = normals[k, 0] * gravity[0] + normals[k, 1] * gravity[1] + normals[k, 2] * gravity[2]
+        out[k] = floor if abs(along) < transverse * g else 0.0
+
+
 class GraspController:
     """Torques for one step; holds the gains and the warm-started contact QP.
 
@@ -230,13 +244,16 @@ class GraspController:
     """
 
     def __init__(self, mode: str, dt: float, mu: float, object_size: float, slots: int,
-                 table: dict[str, tuple[float, float]] = TABLE_III_1,
-                 min_normal: float = 0.0) -> None:
+                 table: dict[str, tuple[float, float]] = CONTROL_GAINS,
+                 min_normal: float = 0.0, gain_scale: float = 1.0) -> None:
         if mode not in MODES:
             raise ValueError(f"controller must be one of {MODES}, got {mode!r}")
         self.mode, self.dt = mode, dt
         self.kp, self.kd = joint_gains(table)
-        self.object_gains = table["object_translate"] + table["object_rotate"]
+        #: the object's virtual-force gains times ``gain_scale`` (the episode passes the object's
+        #: friction: the tangential forces they ask for are carried by friction)
+        self.object_gains = tuple(gain_scale * g for g in
+                                  table["object_translate"] + table["object_rotate"])
         self.min_normal = min_normal
         self.qp = (ContactForceQP(slots, mu, object_size, min_normal=min_normal)
                    if mode == "full" else None)
@@ -254,8 +271,9 @@ class GraspController:
     def _floors(self, normals: np.ndarray, gravity: np.ndarray) -> np.ndarray:
         """The grip floor applies to patches that squeeze across gravity (|n . g^| < 0.7):
         pressing harder on top of the object or under it only loads the other contacts."""
-        g = max(float(np.sqrt(gravity @ gravity)), 1e-9)
-        return np.where(np.abs(normals @ gravity) < _TRANSVERSE * g, self.min_normal, 0.0)
+        out = np.empty(len(normals))
+        _floors_kernel(normals, gravity, self.min_normal, _TRANSVERSE, out)
+        return out
 
     def contact_forces(self, active: np.ndarray, points_rel: np.ndarray, normals: np.ndarray,
                        ref: np.ndarray, now: np.ndarray, mass: float, inertia: np.ndarray,

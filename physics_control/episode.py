@@ -16,7 +16,7 @@ import numpy as np
 
 from grasp_synthesis.objects import GraspObject
 
-from .controller import TABLE_III_1, GraspController, grasp_torques
+from .controller import CONTROL_GAINS, GraspController, grasp_torques
 from .reference import Reference
 from .world import GRAVITY, SimWorld
 
@@ -90,7 +90,7 @@ class Episode:
 
     def __init__(self, reference: Reference, obj: GraspObject, mode: str = "full",
                  friction_margin: float = FRICTION_MARGIN, grip_floor: float = GRIP_FLOOR,
-                 table: dict[str, tuple[float, float]] = TABLE_III_1,
+                 table: dict[str, tuple[float, float]] = CONTROL_GAINS,
                  model_every: int = MODEL_EVERY) -> None:
         if model_every < 1:
             raise ValueError(f"model_every must be >= 1, got {model_every}")
@@ -100,7 +100,7 @@ class Episode:
         size = float(np.linalg.norm(obj.extents)) / 2
         self.controller = GraspController(
             mode, reference.dt, obj.friction * friction_margin, size, len(self.world.links),
-            table=table, min_normal=grip_floor * obj.mass * GRAVITY)
+            table=table, min_normal=grip_floor * obj.mass * GRAVITY, gain_scale=obj.friction)
         self.chain = self.world.chain_mask()
         self.planned = tuple(self.world.link_bones.index(b) for b in reference.contact_bones)
         #: (steps, 13) the object's COM reference: pose, velocity, angular velocity

@@ -21,7 +21,7 @@ from grasp_synthesis.objects import GraspObject
 from grasp_synthesis.plan import FPS, GraspPlan
 
 from .contact_qp import TORSION_RADIUS, cone_edges
-from .controller import TABLE_III_1
+from .controller import CONTROL_GAINS
 from .episode import FRICTION_MARGIN, GRIP_FLOOR, Episode, EpisodeResult, Event
 from .options import TESTS
 from .reference import build_reference
@@ -180,7 +180,7 @@ class Evaluator:
 
     plan: GraspPlan
     mode: str = "full"
-    table: dict[str, tuple[float, float]] = field(default_factory=lambda: dict(TABLE_III_1))
+    table: dict[str, tuple[float, float]] = field(default_factory=lambda: dict(CONTROL_GAINS))
     friction_margin: float = FRICTION_MARGIN
     grip_floor: float = GRIP_FLOOR
     dt: float = 1e-3

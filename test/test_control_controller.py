@@ -113,3 +113,27 @@ def test_virtual_wrench_matches_the_world_frame_formula() -> None:
     error = (Rotation.from_quat(ref[3:7]) * Rotation.from_quat(now[3:7]).inv()).as_rotvec()
     accel = 7.0 * error - 0.7 * (now[10:] - ref[10:])
     assert np.allclose(torque, rot @ np.diag(inertia) @ rot.T @ accel)
+
+
+def test_object_gains_scale_with_friction() -> None:
+    from physics_control.controller import CONTROL_GAINS, GraspController
+
+    full = GraspController("full", 1e-3, 0.5, 0.05, 16).object_gains
+    half = GraspController("full", 1e-3, 0.5, 0.05, 16, gain_scale=0.5).object_gains
+    assert full == CONTROL_GAINS["object_translate"] + CONTROL_GAINS["object_rotate"]
+    assert np.allclose(half, np.array(full) / 2)
+
+
+def test_stable_pd_reuses_its_factor() -> None:
+    from physics_control.controller import stable_pd_factor, stable_pd_factored
+
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(6, 6))
+    mass, kp, kd = a @ a.T + 6 * np.eye(6), rng.uniform(1, 5, 6), rng.uniform(0.1, 1, 6)
+    q, qd, q_ref, qd_ref = rng.normal(size=(4, 6))
+    factor = stable_pd_factor(mass, kd, 1e-3)
+    assert np.allclose(np.tril(factor) @ np.tril(factor).T, mass + 1e-3 * np.diag(kd))
+    b = -kp * (q + 1e-3 * qd - q_ref) - kd * (qd - qd_ref)
+    qdd = np.linalg.solve(mass + 1e-3 * np.diag(kd), b)
+    assert np.allclose(stable_pd_factored(q, qd, q_ref, qd_ref, factor, kp, kd, 1e-3),
+                       b - 1e-3 * kd * qdd)
