@@ -9,8 +9,8 @@ Ablation: the swarm's best particle with the full energy and with the collision 
 E2 dropped, before IK (``--ablation-refine``: after IK) and without the acceptance filter:
 penetration, contact distance, LP feasibility rate, the LP's stability figures (the largest
 multiple of the weight the contacts hold, :func:`feasibility.load_capacity`, and the least
-total normal force per unit weight), each variant's capacity against the full energy's on the
-same runs (paired, Wilcoxon signed-rank), and with ``--physics`` the lift-and-hold test of
+total normal force per unit weight), each variant's capacity and force against the full
+energy's on the same runs (paired, Wilcoxon signed-rank; the force on the runs both hold), and with ``--physics`` the lift-and-hold test of
 :mod:`physics_control.evaluation`. Writes ``quality.json``/``quality.md`` (and
 ``ablation.*``) to ``--out``.
 """
@@ -40,7 +40,7 @@ EVALUATION_OBJECTS: tuple[str, ...] = (
     "urdf:random_urdfs/017/017.urdf", "urdf:random_urdfs/042/042.urdf")
 ABLATIONS: dict[str, Weights] = {
     "full": Weights(), "no collision (w_k = 0)": Weights(collision=0.0),
-    "no E1": Weights(e1=0.0), "no E2": Weights(e2=0.0)}
+    "no E1": Weights(e1=0.0), "no E2": Weights(e2=0.0), "E1 x4": Weights(e1=0.24)}
 
 
 def quality(objects, grips, seed: int = 0) -> list[dict]:
@@ -65,7 +65,7 @@ def ablation(objects, grips, seeds: int = 2, physics: bool = False,
     """Per energy variant: mean penetration, contact distance, LP feasibility rate (and the
     physics hold rate) of the optimiser's own best grasp (after IK when ``refine``)."""
     synth = default_synthesizer()
-    out, capacities = {}, {}
+    out, capacities, forces = {}, {}, {}
     for name, weights in ABLATIONS.items():
         rows = []
         for spec, grip, seed in tqdm([(o, g, s) for o in objects for g in grips for s in range(seeds)],
@@ -78,12 +78,14 @@ def ablation(objects, grips, seeds: int = 2, physics: bool = False,
                    "lp": attempt.lp.feasible,
                    "capacity": load_capacity(surface, attempt.normals, obj.center_of_mass,
                                              obj.mass, obj.friction),
-                   "force_per_weight": attempt.lp.total_normal_force / weight}
+                   "force_per_weight": (attempt.lp.total_normal_force / weight
+                                        if attempt.lp.feasible else np.nan)}
             if physics:
                 row["held"] = _held(synth, obj, grip, attempt)
             rows.append(row)
         capacities[name] = np.array([r["capacity"] for r in rows])
-        feasible = [r["force_per_weight"] for r in rows if r["lp"]]
+        forces[name] = np.array([r["force_per_weight"] for r in rows])
+        both = np.isfinite(forces[name]) & np.isfinite(forces["full"])
         summary = {"runs": len(rows),
                    "mean_penetration_mm": float(np.mean([r["penetration_mm"] for r in rows])),
                    "penetrating_rate": float(np.mean([r["penetration_mm"] > 1.0 for r in rows])),
@@ -94,7 +96,10 @@ def ablation(objects, grips, seeds: int = 2, physics: bool = False,
                    "capacity_below_full_rate": float(np.mean(capacities[name]
                                                              < capacities["full"] - 1e-9)),
                    "capacity_vs_full_p": _paired_p(capacities[name], capacities["full"]),
-                   "mean_force_per_weight": float(np.mean(feasible)) if feasible else np.nan}
+                   "mean_force_per_weight": float(np.nanmean(forces[name])),
+                   "paired_force_per_weight": float(np.mean(forces[name][both])),
+                   "paired_force_full": float(np.mean(forces["full"][both])),
+                   "force_vs_full_p": _paired_p(forces[name][both], forces["full"][both])}
         if physics:
             summary["physics_hold_rate"] = float(np.mean([r["held"] for r in rows]))
         out[name] = summary

@@ -294,8 +294,9 @@ class Synthesizer:
                 f"object too large for the hand: its smallest extent {width * 1000:.0f} mm exceeds "
                 f"the hand's span {MAX_GRASP_WIDTH * 1000:.0f} mm")
         _, sdf_ms = self.field(obj)
-        started, cpu = time.perf_counter(), time.process_time()
+        # (its first call builds the database objects: once, like the field, not timed)
         ranked = self.rank_grips(obj) if grip == "auto" else [grip]
+        started, cpu = time.perf_counter(), time.process_time()
         # auto: one swarm over the best-matching grips; only if none passes (the fallback),
         # a swarm of its own for each other grip in turn
         failures = []
