@@ -22,10 +22,12 @@ from .world import GRAVITY, SimWorld
 
 #: stages timed in every step, in loop order
 STAGES = ("state", "dynamics", "pd", "contacts", "qp", "jacobian", "step")
-#: multi-rate control: steps between evaluations of the hand's model (gravity torques h(q),
-#: the joint-space inertia M(q) of stable PD and the joint frames of J^T f); the PD and the QP
-#: run every step on the current joint state and contacts
+#: multi-rate control: steps between evaluations of the hand's gravity torques h(q) and of the
+#: joint frames of J^T f; the PD and the QP run every step on the current state and contacts
 MODEL_EVERY = 2
+#: steps between evaluations of the joint-space inertia M(q) (it only shapes stable PD's
+#: damping; 0.12 ms a call) and its factor
+MASS_MATRIX_EVERY = 8
 #: divergence limits: joint speed rad/s (or m/s), object speed m/s
 _MAX_JOINT_SPEED, _MAX_OBJECT_SPEED = 200.0, 20.0
 #: an object this far (m) from its reference has been dropped: the run stops there
@@ -131,8 +133,9 @@ class Episode:
                 event(world, i)
             q, qd = world.hand_state()
             t1 = clock()
-            if i % self.model_every == 0:
+            if i % MASS_MATRIX_EVERY == 0:
                 ctl.set_mass_matrix(world.mass_matrix(q))
+            if i % self.model_every == 0:
                 gravity_tau = world.gravity_torques(q)
                 frames = None
             t2 = clock()
