@@ -10,7 +10,8 @@ E2 dropped, before IK (``--ablation-refine``: after IK) and without the acceptan
 penetration, contact distance, LP feasibility rate, the LP's stability figures (the largest
 multiple of the weight the contacts hold, :func:`feasibility.load_capacity`, and the least
 total normal force per unit weight), each variant's capacity and force against the full
-energy's on the same runs (paired, Wilcoxon signed-rank; the force on the runs both hold), and with ``--physics`` the lift-and-hold test of
+energy's on the same runs (paired, Wilcoxon signed-rank; the force on the runs both hold),
+and with ``--physics`` the lift-and-hold test of
 :mod:`physics_control.evaluation`. Writes ``quality.json``/``quality.md`` (and
 ``ablation.*``) to ``--out``.
 """
