@@ -59,6 +59,23 @@ def test_pso_finds_the_minimum_of_a_bowl() -> None:
     np.testing.assert_allclose(swarm.positions[np.argmin(swarm.energies)], target, atol=1e-3)
 
 
+def test_pso_groups_each_follow_their_own_best() -> None:
+    # two kinds of particle in one swarm, each kind with its own bowl and a frozen coordinate
+    rng = np.random.default_rng(1)
+    groups = np.repeat([0, 1], 12)
+    targets = np.where(groups[:, None] == 0, [0.5, -1.0, 0.0], [-2.0, 0.0, 1.5])
+    lower = np.tile([-3.0, -3.0, -3.0], (24, 1))
+    upper = np.tile([3.0, 3.0, 3.0], (24, 1))
+    lower[groups == 0, 2] = upper[groups == 0, 2] = 0.0
+    swarm = minimize(lambda x: np.sum((x - targets) ** 2, axis=1), rng.normal(size=(24, 3)),
+                     lower, upper, 60, rng, groups=groups)
+    for g in (0, 1):
+        mine = np.flatnonzero(groups == g)
+        best = swarm.positions[mine[np.argmin(swarm.energies[mine])]]
+        np.testing.assert_allclose(best, targets[mine[0]], atol=1e-3)
+    assert np.all(swarm.positions[groups == 0, 2] == 0.0)
+
+
 def test_time_warp_recovers_a_known_warp() -> None:
     t = np.linspace(0, 1, 50)
     reference = np.stack([np.sin(np.pi * t), t], axis=1)

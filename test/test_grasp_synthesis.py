@@ -88,3 +88,13 @@ def test_auto_finds_a_passing_grip_for_the_large_cube() -> None:
     assert plan.grip in default_synthesizer().models
     assert plan.lp_feasible and plan.max_penetration_mm <= 1.0 and plan.max_contact_distance_mm <= 2.0
     assert plan.holding_force_n > 0.1 * 9.81  # the contacts at least carry the weight
+
+
+def test_one_swarm_over_several_grips_returns_a_passing_grasp_of_one_of_them() -> None:
+    synth = default_synthesizer()
+    obj = parse_object_spec("cylinder:0.03:0.1")
+    grips = ("spherical", "tripod", "all_but_index")
+    attempt = synth.close(obj, grips, seed=0)
+    assert attempt.grip in grips and not attempt.reason
+    assert attempt.penetration_mm <= 1.0 and attempt.contact_mm <= 2.0 and attempt.lp.feasible
+    assert len(attempt.contacts) == len(synth.models[attempt.grip].contact_vertices)
