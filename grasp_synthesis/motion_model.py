@@ -16,6 +16,7 @@ Poses are compared with the palm position scaled by :data:`TRANSLATION_SCALE` (1
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -157,17 +158,22 @@ class ClosingModel:
         index = np.interp(frames, times, np.arange(len(times)))
         return resample(canonical, index)
 
+    @cached_property
+    def _prior_factors(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per GMM component: the inverse Cholesky factor of its covariance (C, D, D) and its
+        log weight minus half its log normaliser (C,)."""
+        chols = np.linalg.cholesky(self.gmm_covariances)
+        inverse = np.linalg.inv(chols)
+        logdet = 2 * np.log(np.diagonal(chols, axis1=1, axis2=2)).sum(axis=1)
+        dims = self.gmm_means.shape[1]
+        return inverse, np.log(self.gmm_weights) - 0.5 * (logdet + dims * np.log(2 * np.pi))
+
     def neg_log_prior(self, z: np.ndarray) -> np.ndarray:
         """E_p = -ln pr(alpha, gamma) (Eq. III.5) of points z (P, M+K): (P,)."""
         z = np.atleast_2d(z)
-        logs = []
-        for w, mu, cov in zip(self.gmm_weights, self.gmm_means, self.gmm_covariances):
-            chol = np.linalg.cholesky(cov)
-            y = np.linalg.solve(chol, (z - mu).T)
-            logdet = 2 * np.log(np.diag(chol)).sum()
-            mahalanobis = np.sum(y ** 2, axis=0)
-            logs.append(np.log(w) - 0.5 * (mahalanobis + logdet + len(mu) * np.log(2 * np.pi)))
-        logs = np.array(logs)
+        inverse, offsets = self._prior_factors
+        y = np.einsum("cij,cpj->cpi", inverse, z[None] - self.gmm_means[:, None])
+        logs = offsets[:, None] - 0.5 * np.einsum("cpi,cpi->cp", y, y)
         top = logs.max(axis=0)
         return -(top + np.log(np.exp(logs - top).sum(axis=0)))
 

@@ -99,6 +99,11 @@ def test_closing_model_reproduces_its_sequences_and_samples_its_prior() -> None:
     assert np.all(np.isfinite(model.neg_log_prior(z)))
     centre, far = np.zeros((1, z.shape[1])), np.full((1, z.shape[1]), 3.0)
     assert model.neg_log_prior(centre)[0] < model.neg_log_prior(far)[0]
+    from scipy.stats import multivariate_normal
+
+    density = sum(w * multivariate_normal(mu, cov).pdf(z) for w, mu, cov in
+                  zip(model.gmm_weights, model.gmm_means, model.gmm_covariances))
+    np.testing.assert_allclose(model.neg_log_prior(z), -np.log(density), rtol=1e-9)
 
 
 def _dense_reference(example, start, end, after_end, w1=10.0, w2=0.01):
