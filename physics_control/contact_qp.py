@@ -42,8 +42,9 @@ class QPSolution:
     iterations: int
 
 
-def cone_edges(normals: np.ndarray, mu: float, edges: int) -> np.ndarray:
-    """Unit generators (k, edges, 3) of the friction pyramids around unit normals (k, 3)."""
+def cone_edges(normals: np.ndarray, mu: float | np.ndarray, edges: int) -> np.ndarray:
+    """Unit generators (k, edges, 3) of the friction pyramids around unit normals (k, 3), with
+    one friction coefficient or one per normal (k,)."""
     normals = np.asarray(normals, dtype=float)
     n0, n1, n2 = normals[:, 0], normals[:, 1], normals[:, 2]
     use_x = np.abs(n0) < 0.9  # cross with x (else y) for a tangent
@@ -55,6 +56,7 @@ def cone_edges(normals: np.ndarray, mu: float, edges: int) -> np.ndarray:
     angles = 2 * np.pi * np.arange(edges) / edges
     tangents = (np.cos(angles)[None, :, None] * t1[:, None]
                 + np.sin(angles)[None, :, None] * t2[:, None])
+    mu = np.asarray(mu, dtype=float).reshape(-1, 1, 1)
     return (normals[:, None] + mu * tangents) / np.sqrt(1 + mu**2)
 
 
@@ -80,6 +82,7 @@ class ContactForceQP:
         self._q = np.zeros(self._n)
         self._gens = np.zeros((slots, edges, 3))
         self._active: np.ndarray | None = None
+        self._mus = np.full(slots, mu)
         self._points = self._normals = np.zeros((slots, 3))
         #: how many solves rebuilt the wrench map (the rest reused the factorisation)
         self.refreshes = 0
@@ -89,20 +92,27 @@ class ContactForceQP:
         k, m, n = self.slots, self.edges, self._n
         a1, a2, a3, a4 = self.alphas
         L = self.length
-        # P: a3 |B lambda|^2 per patch (B^T B depends only on mu), a4 (l/L)^2, a1/a2 |w|^2
-        generators = cone_edges(np.tile([[0.0, 0, 1]], (1, 1)), self.mu, m)[0]
-        gram = generators @ generators.T
+        # P: a3 |B lambda|^2 per patch (B^T B depends only on the patch's mu), a4 (l/L)^2,
+        # a1/a2 |w|^2
+        self._upper_pairs = np.triu_indices(m)
+        gram = _grams(np.array([self.mu]), m)[0][self._upper_pairs]
         rows, cols, vals = [], [], []
         for s in range(k):
-            for i in range(m):
-                for j in range(i, m):
-                    rows.append(s * m + i), cols.append(s * m + j), vals.append(2 * a3 * gram[i, j])
+            for i, j in zip(*self._upper_pairs):
+                rows.append(s * m + i), cols.append(s * m + j)
+            vals.extend(2 * a3 * gram)
         for s in range(k):
             rows.append(k * m + s), cols.append(k * m + s), vals.append(2 * a4 / L**2)
         for d in range(6):
             weight = a1 if d < 3 else a2 / L**2
             rows.append(k * m + k + d), cols.append(k * m + k + d), vals.append(2 * weight)
-        self._P = sp.csc_matrix((vals, (rows, cols)), shape=(n, n))
+        ids = np.arange(1, len(rows) + 1, dtype=float)
+        P = sp.csc_matrix((ids, (rows, cols)), shape=(n, n))
+        self._P_order = P.data.astype(int) - 1
+        self._P_triplets = np.array(vals)
+        self._n_gram = k * len(gram)
+        P.data = self._P_triplets[self._P_order]
+        self._P = P
         self._w_weights = np.array([a1] * 3 + [a2 / L**2] * 3)
         # A rows: 0..5 wrench equality (w - W x = 0); then lambda >= 0; l bounds; torsion cone
         rows, cols = [], []
@@ -125,16 +135,21 @@ class ContactForceQP:
             rows.append(base + s), cols.append(k * m + s), fixed_vals.append(1.0)
         base += k
         normal_share = 1.0 / np.sqrt(1 + self.mu**2)  # n . e_i of every generator
+        share_at: list[list[int]] = [[] for _ in range(k)]  # triplets holding n . e_i
         for sign_row, sign in ((0, 1.0), (k, -1.0)):
             for s in range(k):
                 for i in range(m):
+                    share_at[s].append(len(rows))
                     rows.append(base + sign_row + s), cols.append(s * m + i)
                     fixed_vals.append(self.torsion_radius * normal_share)
                 rows.append(base + sign_row + s), cols.append(k * m + s), fixed_vals.append(sign)
         base += 2 * k
         for s in range(k):  # normal force of each patch (>= min_normal while in contact)
             for i in range(m):
+                share_at[s].append(len(rows))
                 rows.append(base + s), cols.append(s * m + i), fixed_vals.append(normal_share)
+        self._share_at = np.array(share_at)  # (k, 3 m): 2 m torsion entries, then m normal
+        self._share_scale = np.repeat([self.torsion_radius, 1.0], [2 * m, m])
         n_rows = base + k
         ids = np.arange(1, len(rows) + 1, dtype=float)
         A = sp.csc_matrix((ids, (rows, cols)), shape=(n_rows, n))
@@ -154,11 +169,12 @@ class ContactForceQP:
 
     def solve(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray,
               target_force: np.ndarray, target_torque: np.ndarray,
-              floors: np.ndarray | None = None) -> QPSolution:
+              floors: np.ndarray | None = None, mus: np.ndarray | None = None) -> QPSolution:
         """Contact forces for the patches ``active`` (slots,) bool with COPs ``points`` (slots, 3)
         relative to the COM and inward unit ``normals`` (slots, 3): the net force should be
         ``target_force`` (f_v - G) and the net torque ``target_torque`` (tau_v).
-        ``floors`` (slots,): each patch's least normal force (default ``min_normal``).
+        ``floors`` (slots,): each patch's least normal force (default ``min_normal``);
+        ``mus`` (slots,): each patch's friction coefficient (default ``mu``).
 
         The wrench map (A's values; changing them refactors the KKT system) is refreshed only
         when the active set changes or a patch moved more than ``refresh_distance`` / turned
@@ -167,10 +183,11 @@ class ContactForceQP:
         """
         active = np.asarray(active, dtype=bool)
         normals = np.where(active[:, None], normals, [0.0, 0, 1])
-        if self._active is None or _moved(active, points, normals, self._active, self._points,
+        mus = np.full(self.slots, self.mu) if mus is None else np.where(active, mus, self.mu)
+        if self._active is None or (mus != self._mus).any() or _moved(active, points, normals, self._active, self._points,
                                           self._normals, self.refresh_distance**2,
                                           np.cos(self.refresh_angle)):
-            self._refresh(active, points, normals)
+            self._refresh(active, points, normals, mus)
         floors = np.where(active, self.min_normal if floors is None else floors, 0.0)
         if (floors != self._lower[self._normal_rows]).any():
             self._lower[self._normal_rows] = floors
@@ -193,23 +210,38 @@ class ContactForceQP:
     refresh_distance = 0.001
     refresh_angle = 0.05
 
-    def _refresh(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray) -> None:
+    def _refresh(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray,
+                 mus: np.ndarray) -> None:
         k, m = self.slots, self.edges
-        gens = cone_edges(normals, self.mu, m)
+        gens = cone_edges(normals, mus, m)
         p = np.broadcast_to(points[:, None, :], gens.shape)
         moments = np.stack([p[..., 1] * gens[..., 2] - p[..., 2] * gens[..., 1],
                             p[..., 2] * gens[..., 0] - p[..., 0] * gens[..., 2],
                             p[..., 0] * gens[..., 1] - p[..., 1] * gens[..., 0]], axis=-1)
         self._triplets[: k * m * 6] = -np.concatenate([gens, moments], axis=2).reshape(-1)
         self._triplets[k * m * 6: self._n_wrench] = -normals.reshape(-1)
-        self._ext.update_data_mat(P_x=None, P_i=None, A_x=self._triplets[self._order], A_i=None)
+        share = 1.0 / np.sqrt(1 + mus**2)  # n . e_i of the patch's generators
+        self._triplets[self._share_at] = share[:, None] * self._share_scale
+        P_x = None
+        if (mus != self._mus).any():
+            grams = _grams(mus, m)[:, self._upper_pairs[0], self._upper_pairs[1]]
+            self._P_triplets[:self._n_gram] = 2 * self.alphas[2] * grams.reshape(-1)
+            P_x = self._P_triplets[self._P_order]
+        self._ext.update_data_mat(P_x=P_x, P_i=None, A_x=self._triplets[self._order], A_i=None)
         bound = np.where(active, _INF, 0.0)  # patches out of contact carry nothing
         self._upper[self._lam_rows] = np.repeat(bound, m)
         self._lower[self._l_rows], self._upper[self._l_rows] = -bound, bound
         self._ext.update_data_vec(q=None, l=self._lower, u=self._upper)
         self._gens = gens
         self._active, self._points, self._normals = active.copy(), points.copy(), normals.copy()
+        self._mus = mus.copy()
         self.refreshes += 1
+
+
+def _grams(mus: np.ndarray, edges: int) -> np.ndarray:
+    """(k, edges, edges) Gram matrices e_i . e_j of the pyramids' generators (one per mu)."""
+    gens = cone_edges(np.tile([0.0, 0, 1], (len(mus), 1)), mus, edges)
+    return np.einsum("kid,kjd->kij", gens, gens)
 
 
 @njit(cache=True)

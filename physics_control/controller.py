@@ -44,6 +44,10 @@ TABLE_III_1: dict[str, tuple[float, float]] = {
 #: PD alone resisted a falling ball (README, Choices)
 CONTROL_GAINS: dict[str, tuple[float, float]] = {
     **TABLE_III_1, "object_translate": (1000.0, 60.0), "object_rotate": (1000.0, 60.0)}
+#: a patch whose inward normal has more than this component along gravity presses on a face that
+#: slopes over the object: only friction turns its push upward, so the QP gives it the full
+#: friction coefficient instead of the margin (pyramid faces, tops of rounded objects)
+_SLOPED = 0.2
 _TRANSVERSE = 0.7  # |cos| between a patch normal and gravity below which it squeezes across
 _JOINT_RANK = {"tm": 1, "mcp": 1, "pip": 2, "dip": 3, "ip": 3}
 
@@ -245,7 +249,8 @@ class GraspController:
 
     def __init__(self, mode: str, dt: float, mu: float, object_size: float, slots: int,
                  table: dict[str, tuple[float, float]] = CONTROL_GAINS,
-                 min_normal: float = 0.0, gain_scale: float = 1.0) -> None:
+                 min_normal: float = 0.0, gain_scale: float = 1.0,
+                 sloped_mu: float | None = None) -> None:
         if mode not in MODES:
             raise ValueError(f"controller must be one of {MODES}, got {mode!r}")
         self.mode, self.dt = mode, dt
@@ -255,6 +260,8 @@ class GraspController:
         self.object_gains = tuple(gain_scale * g for g in
                                   table["object_translate"] + table["object_rotate"])
         self.min_normal = min_normal
+        #: the friction the QP uses on sloped patches (None: ``mu`` on every patch)
+        self.mu, self.sloped_mu = mu, sloped_mu
         self.qp = (ContactForceQP(slots, mu, object_size, min_normal=min_normal)
                    if mode == "full" else None)
         self.last_qp: QPSolution | None = None
@@ -275,6 +282,14 @@ class GraspController:
         _floors_kernel(normals, gravity, self.min_normal, _TRANSVERSE, out)
         return out
 
+    def _mus(self, normals: np.ndarray, gravity: np.ndarray) -> np.ndarray | None:
+        """Each patch's friction in the QP: ``sloped_mu`` where the patch presses along
+        gravity (n . g^ > 0.2), the margin's ``mu`` elsewhere."""
+        if self.sloped_mu is None:
+            return None
+        g = max(float(np.sqrt(gravity @ gravity)), 1e-9)
+        return np.where(normals @ gravity > _SLOPED * g, self.sloped_mu, self.mu)
+
     def contact_forces(self, active: np.ndarray, points_rel: np.ndarray, normals: np.ndarray,
                        ref: np.ndarray, now: np.ndarray, mass: float, inertia: np.ndarray,
                        gravity: np.ndarray) -> QPSolution:
@@ -282,5 +297,5 @@ class GraspController:
         (``ref``, ``now``, ``inertia`` as for :func:`virtual_wrench`)."""
         force, torque = virtual_wrench(ref, now, mass, inertia, self.object_gains)
         self.last_qp = self.qp.solve(active, points_rel, normals, force - mass * gravity, torque,
-                                     self._floors(normals, gravity))
+                                     self._floors(normals, gravity), self._mus(normals, gravity))
         return self.last_qp

@@ -102,7 +102,8 @@ class Episode:
         size = float(np.linalg.norm(obj.extents)) / 2
         self.controller = GraspController(
             mode, reference.dt, obj.friction * friction_margin, size, len(self.world.links),
-            table=table, min_normal=grip_floor * obj.mass * GRAVITY, gain_scale=obj.friction)
+            table=table, min_normal=grip_floor * obj.mass * GRAVITY, gain_scale=obj.friction,
+            sloped_mu=obj.friction)
         self.chain = self.world.chain_mask()
         self.planned = tuple(self.world.link_bones.index(b) for b in reference.contact_bones)
         #: (steps, 13) the object's COM reference: pose, velocity, angular velocity

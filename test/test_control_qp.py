@@ -129,3 +129,21 @@ def test_lp_friction_prediction() -> None:
     # one contact underneath: no friction needed; one on top only: impossible
     assert lp_min_friction(np.array([[0, 0, -0.03]]), np.array([[0, 0, 1.0]]), weight) < 1e-3
     assert lp_min_friction(np.array([[0, 0, 0.03]]), np.array([[0, 0, -1.0]]), weight) == np.inf
+
+
+def test_per_patch_friction_matches_a_solver_built_with_it() -> None:
+    """Friction set per patch at solve time (the cone, its Gram in P, the normal shares) gives
+    what a solver set up with that friction gives; one patch's wider cone lifts more."""
+    active, points, normals = _grip()
+    target = np.array([0.0, 0, 3.0])
+    wide = ContactForceQP(SLOTS, 0.2, LENGTH)
+    wide.solve(active, points, normals, target, np.zeros(3))  # factorised with mu 0.2 first
+    per_patch = wide.solve(active, points, normals, target, np.zeros(3), mus=np.full(SLOTS, MU))
+    fresh = ContactForceQP(SLOTS, MU, LENGTH).solve(active, points, normals, target, np.zeros(3))
+    assert np.allclose(per_patch.forces, fresh.forces, atol=5e-3)  # OSQP at eps 1e-4
+    mixed = np.full(SLOTS, 0.2)
+    mixed[5] = MU
+    lifted = wide.solve(active, points, normals, target, np.zeros(3), mus=mixed)
+    narrow = ContactForceQP(SLOTS, 0.2, LENGTH).solve(active, points, normals, target,
+                                                      np.zeros(3))
+    assert lifted.forces.sum(0)[2] > narrow.forces.sum(0)[2] + 0.05
