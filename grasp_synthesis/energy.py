@@ -26,8 +26,8 @@ import numpy as np
 import numba
 from numba import njit, prange
 
-from hand_tracking.model.kinematics import _fk_kernel
-from hand_tracking.model.skinning import _bone_point
+from hand_tracking.model.kinematics import fk_kernel
+from hand_tracking.model.skinning import skinned_point
 
 from .sdf import trilinear
 
@@ -44,20 +44,6 @@ class SwarmTerms(NamedTuple):
     distances: np.ndarray
 
 
-@njit(cache=True, inline="always")
-def _skinned(local, bones, weights, rot, trans, i):
-    x = y = z = 0.0
-    for m in range(local.shape[1]):
-        w = weights[i, m]
-        if w == 0.0:
-            continue
-        px, py, pz = _bone_point(local, i, m, bones[i, m], rot, trans)
-        x += w * px
-        y += w * py
-        z += w * pz
-    return x, y, z
-
-
 @njit(cache=True, parallel=True)
 def _swarm_kernel(poses, yaws, com, table_z, values, origin, inv_h, parents, rest_rot, rest_off,
                   kinds, axes, bone_dofs, local, bones, weights, collision_local, group_bone,
@@ -72,7 +58,7 @@ def _swarm_kernel(poses, yaws, com, table_z, values, origin, inv_h, parents, res
         c, s = np.cos(yaws[p]), np.sin(yaws[p])
         collision = 0.0
         for f in range(n_frames):
-            _fk_kernel(poses[p, f], parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot,
+            fk_kernel(poses[p, f], parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot,
                        trans, w_axes, w_orig)
             deepest = 0.0
             for gi in range(group_bone.shape[0]):
@@ -103,7 +89,7 @@ def _swarm_kernel(poses, yaws, com, table_z, values, origin, inv_h, parents, res
         cx = cy = cz = 0.0
         contact = 0.0
         for k in range(n_contacts):
-            x, y, z = _skinned(local, bones, weights, rot, trans, contact_ids[k])
+            x, y, z = skinned_point(local, bones, weights, rot, trans, contact_ids[k])
             cx += x
             cy += y
             cz += z

@@ -16,8 +16,8 @@ from numba import njit
 from scipy.spatial.transform import Rotation
 
 from hand_tracking.model import BONE_NAMES, POSE_33, HandModel
-from hand_tracking.model.kinematics import _fk_kernel
-from hand_tracking.model.skinning import _skin_vertex
+from hand_tracking.model.kinematics import fk_kernel
+from hand_tracking.model.skinning import skinned_point
 
 #: pose indices of the palm's position and rotation vector
 PALM_T, PALM_R = slice(0, 3), slice(3, 6)
@@ -69,9 +69,8 @@ def hand_geometry() -> HandGeometry:
     model = HandModel.load()
     subject = model.subject(None, None)
     chain = subject.chain(POSE_33.size)
-    arrays = (chain._parents, chain._rest_rot, chain._rest_off, chain._kinds, chain._axes,
-              chain._bone_dofs)
-    local = np.ascontiguousarray(subject._local)
+    arrays = chain.kernel_arrays
+    local = np.ascontiguousarray(subject.local)
     dominant = model.skin_bones[np.arange(model.n_vertices), np.argmax(model.skin_weights, axis=1)]
     return HandGeometry(arrays, local, model.skin_bones, model.skin_weights, dominant,
                         model.faces, POSE_33.lower.copy(), POSE_33.upper.copy(), model)
@@ -84,12 +83,9 @@ def _posed_points(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local,
     n, d = parents.shape[0], q.shape[0]
     rot, trans = np.empty((n, 3, 3)), np.empty((n, 3))
     w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
-    _fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
-    tmp = np.empty((1, 3))
+    fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
     for k in range(ids.shape[0]):
-        i = ids[k]
-        _skin_vertex(local[i:i + 1], bones[i:i + 1], weights[i:i + 1], rot, trans, 0, tmp)
-        out[k, 0], out[k, 1], out[k, 2] = tmp[0, 0], tmp[0, 1], tmp[0, 2]
+        out[k, 0], out[k, 1], out[k, 2] = skinned_point(local, bones, weights, rot, trans, ids[k])
 
 
 def palm_transform(q: np.ndarray) -> np.ndarray:

@@ -112,11 +112,11 @@ def test_linear_blend_skinning_is_fast(model):
     sub = model.subject()
     rot, trans, _, _ = sub.chain(27).solve(np.zeros(27))
     from hand_tracking.model.skinning import skin
-    skin(sub._local, model.skin_bones, model.skin_weights, rot, trans)
+    skin(sub.local, model.skin_bones, model.skin_weights, rot, trans)
     times = []
     for _ in range(300):
         t0 = time.perf_counter()
-        skin(sub._local, model.skin_bones, model.skin_weights, rot, trans)
+        skin(sub.local, model.skin_bones, model.skin_weights, rot, trans)
         times.append(time.perf_counter() - t0)
     assert np.median(times) < 0.5e-3, f"skinning {model.n_vertices} vertices took {np.median(times) * 1e3:.3f} ms"
     q = np.zeros(len(JOINT_NAMES))

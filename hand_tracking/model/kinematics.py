@@ -70,8 +70,9 @@ def _rotate_about(frame, axis, angle, out):
 
 
 @njit(cache=True, nogil=True)
-def _fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig):
-    """Fill bone world rotations/translations and every DoF's world axis and origin."""
+def fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig):
+    """Fill bone world rotations/translations and every DoF's world axis and origin (a numba
+    building block: ``KinematicChain.kernel_arrays`` are its skeleton arguments)."""
     t = np.zeros(3)
     r = np.zeros(3)
     for d in range(q.shape[0]):
@@ -177,13 +178,20 @@ class KinematicChain:
         self._bone_chain = _padded([np.flatnonzero(hinge & above[j]) for j in range(n)])
         self._root_dofs = np.flatnonzero(space.kinds == ROOT_ROTATION)
 
+    @property
+    def kernel_arrays(self) -> tuple[np.ndarray, ...]:
+        """(parents, rest_rot, rest_off, kinds, axes, bone_dofs): this chain as ``fk_kernel``
+        takes it, for fused numba kernels elsewhere."""
+        return (self._parents, self._rest_rot, self._rest_off, self._kinds, self._axes,
+                self._bone_dofs)
+
     def solve(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Bone rotations (n,3,3), translations (n,3), DoF world axes (d,3), origins (d,3)."""
         q = self.space.check(q)
         n, d = self.skeleton.n_bones, self.space.size
         rot, trans = np.empty((n, 3, 3)), np.empty((n, 3))
         w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
-        _fk_kernel(q, self._parents, self._rest_rot, self._rest_off, self._kinds, self._axes,
+        fk_kernel(q, self._parents, self._rest_rot, self._rest_off, self._kinds, self._axes,
                    self._bone_dofs, rot, trans, w_axes, w_orig)
         return rot, trans, w_axes, w_orig
 

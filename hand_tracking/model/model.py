@@ -25,7 +25,9 @@ class SubjectHand:
     """One hand shape (skeleton scales S, offsets Q) ready to be posed.
 
     vertices(q) : (n, 3); joint_positions(q) : (21, 3) KEYPOINT_NAMES; bone_transforms(q) :
-    (n_bones, 4, 4); normals(q) : (n, 3); pose_jacobian(q, ids) : (k, 3, len(q)).
+    (n_bones, 4, 4); normals(q) : (n, 3); pose_jacobian(q, ids) : (k, 3, len(q)). ``local``
+    (n, 4, 3): each vertex in the frames of its (up to 4) skinning bones, what the numba
+    skinning kernels take.
     """
 
     def __init__(self, model: "HandModel", scales: np.ndarray, offsets: np.ndarray):
@@ -36,7 +38,7 @@ class SubjectHand:
         self.offsets = offsets
         self.model = model
         self.skeleton = scaled_skeleton(model.skeleton, self.scales)
-        self._local = np.ascontiguousarray(bone_local_coordinates(
+        self.local = np.ascontiguousarray(bone_local_coordinates(
             model.template_vertices, offsets, model.skeleton, self.scales, model.skin_bones))
         self._chains: dict[int, KinematicChain] = {}
 
@@ -59,7 +61,7 @@ class SubjectHand:
     def vertices(self, q: np.ndarray) -> np.ndarray:
         """Posed mesh vertices (n, 3), metres, by linear blend skinning (Eq. II.8)."""
         rot, trans, _, _ = self._solve(q)
-        return skin(self._local, self.model.skin_bones, self.model.skin_weights, rot, trans)
+        return skin(self.local, self.model.skin_bones, self.model.skin_weights, rot, trans)
 
     def rest_vertices(self) -> np.ndarray:
         """Vertices at the rest pose q = 0 (palm frame = model frame): (n, 3)."""
@@ -85,7 +87,7 @@ class SubjectHand:
                 ids.min() < 0 or ids.max() >= self.model.n_vertices)):
             raise ValueError(f"vertex_ids must be 1-D integers in [0, {self.model.n_vertices})")
         q, chain = self._chain_for(q)
-        return chain.point_jacobian(q, self._local[ids], self.model.skin_bones[ids],
+        return chain.point_jacobian(q, self.local[ids], self.model.skin_bones[ids],
                                     self.model.skin_weights[ids])
 
 

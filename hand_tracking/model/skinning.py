@@ -16,8 +16,9 @@ def _bone_point(local, i, m, b, rot, trans):
 
 
 @njit(cache=True, inline="always")
-def _skin_vertex(local, bones, weights, rot, trans, i, out):
-    """Linear blend skinning of vertex i into out[i] (Eq. II.8)."""
+def skinned_point(local, bones, weights, rot, trans, i):
+    """Linear blend skinning (Eq. II.8) of point i: its world (x, y, z). A numba building block
+    for kernels elsewhere that skin only the points they need."""
     x = y = z = 0.0
     for m in range(local.shape[1]):
         w = weights[i, m]
@@ -27,13 +28,19 @@ def _skin_vertex(local, bones, weights, rot, trans, i, out):
         x += w * px
         y += w * py
         z += w * pz
-    out[i, 0], out[i, 1], out[i, 2] = x, y, z
+    return x, y, z
+
+
+@njit(cache=True, inline="always")
+def skin_vertex(local, bones, weights, rot, trans, i, out):
+    """Linear blend skinning of vertex i into out[i] (Eq. II.8)."""
+    out[i, 0], out[i, 1], out[i, 2] = skinned_point(local, bones, weights, rot, trans, i)
 
 
 @njit(cache=True, nogil=True)
 def _skin_kernel(local, bones, weights, rot, trans, out):
     for i in range(local.shape[0]):
-        _skin_vertex(local, bones, weights, rot, trans, i, out)
+        skin_vertex(local, bones, weights, rot, trans, i, out)
 
 
 def skin(local: np.ndarray, bones: np.ndarray, weights: np.ndarray, rot: np.ndarray,

@@ -153,15 +153,14 @@ class ArticulatedICP:
         self._max_step = np.repeat(np.asarray(config.max_step, dtype=float), (3, 3, 21))
         # what the fused kernels need of the subject: the 27-DoF chain and the skinning
         self._chain = subject.chain(POSE_27.size)
-        self._local = np.ascontiguousarray(subject._local, dtype=float)
+        self._local = np.ascontiguousarray(subject.local, dtype=float)
         self._bones = np.ascontiguousarray(subject.model.skin_bones, dtype=np.int64)
         self._weights = np.ascontiguousarray(subject.model.skin_weights, dtype=float)
         self._model_faces = np.ascontiguousarray(subject.model.faces, dtype=np.int64)
         self._groups = kernels.vertex_dof_groups(self._bones, self._weights, self._chain._kinds,
                                                  self._chain._bone_chain)
         chain = self._chain
-        self._model_args = (chain._parents, chain._rest_rot, chain._rest_off, chain._kinds,
-                            chain._axes, chain._bone_dofs, self._local, self._bones, self._weights,
+        self._model_args = (*chain.kernel_arrays, self._local, self._bones, self._weights,
                             self._model_faces)
         # an iteration poses only the faces touching the hand and their vertices
         touching = hand[self._model_faces].any(axis=1)

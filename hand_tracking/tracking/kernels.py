@@ -11,8 +11,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from hand_tracking.model.kinematics import _fk_kernel, _left_jacobian
-from hand_tracking.model.skinning import _skin_kernel, _skin_vertex
+from hand_tracking.model.kinematics import fk_kernel, _left_jacobian
+from hand_tracking.model.skinning import _skin_kernel, skin_vertex
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -557,13 +557,13 @@ def damped_step(a, b, damping, max_step, delta):
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def pose_model(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones, weights,
                faces):
-    """The model at pose q in one call: ``KinematicChain.solve`` (``kinematics._fk_kernel``),
+    """The model at pose q in one call: ``KinematicChain.solve`` (``kinematics.fk_kernel``),
     then ``skin_and_normals``. Returns vertices, normals (n, 3), bone rotations (b, 3, 3) and
     translations (b, 3), DoF world axes and origins (d, 3)."""
     n_bones, d, n = parents.shape[0], q.shape[0], local.shape[0]
     rot, trans = np.empty((n_bones, 3, 3)), np.empty((n_bones, 3))
     w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
-    _fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
+    fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
     vertices, normals = np.empty((n, 3)), np.empty((n, 3))
     skin_and_normals(local, bones, weights, rot, trans, faces, vertices, normals)
     return vertices, normals, rot, trans, w_axes, w_orig
@@ -604,7 +604,7 @@ def pose_hand(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bon
     n_bones, d, n = parents.shape[0], q.shape[0], local.shape[0]
     rot, trans = np.empty((n_bones, 3, 3)), np.empty((n_bones, 3))
     w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
-    _fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
+    fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
     vertices, normals = np.zeros((n, 3)), np.zeros((n, 3))
     _skin_list(local, bones, weights, rot, trans, vertex_list, vertices)
     _accumulate_normals(vertices, faces, normals)
@@ -617,7 +617,7 @@ def pose_hand(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bon
 def _skin_list(local, bones, weights, rot, trans, vertex_list, vertices):
     """``skinning._skin_kernel`` for the vertices in ``vertex_list`` only."""
     for k in range(vertex_list.shape[0]):
-        _skin_vertex(local, bones, weights, rot, trans, vertex_list[k], vertices)
+        skin_vertex(local, bones, weights, rot, trans, vertex_list[k], vertices)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -628,7 +628,7 @@ def skin_vertices(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local,
     n_bones, d, n = parents.shape[0], q.shape[0], local.shape[0]
     rot, trans = np.empty((n_bones, 3, 3)), np.empty((n_bones, 3))
     w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
-    _fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
+    fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
     vertices = np.zeros((n, 3))
     _skin_list(local, bones, weights, rot, trans, vertex_list, vertices)
     return vertices
