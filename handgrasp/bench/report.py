@@ -52,7 +52,7 @@ def machine_load() -> dict[str, float]:
 def load_line(load: dict[str, float]) -> str:
     """One line saying how busy the machine was when the benchmark started."""
     line = f"machine: load average {load['load_average_1min']:.2f} on {load['cores']:.0f} cores"
-    if load["load_average_1min"] > 0.5:
+    if load["load_average_1min"] > 1.0:  # more than one core's worth besides this benchmark
         line += " (other processes are running: wall-clock times include their share)"
     return line
 
