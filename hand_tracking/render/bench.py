@@ -47,6 +47,10 @@ def hand_proxy_mesh() -> trimesh.Trimesh:
     return trimesh.util.concatenate(parts)
 
 
+#: the hand model workload cycles through this many random poses
+_POSES = 16
+
+
 @dataclass(frozen=True)
 class _Workload:
     """What one benchmark frame renders: a mesh, and the skinning step if there is one."""
@@ -69,8 +73,8 @@ def _hand_model_workload(distance_m: float, model_path: Path | None) -> _Workloa
     subject = model.subject()
     rng = np.random.default_rng(0)
     hinge = np.isfinite(POSE_27.lower) & np.isfinite(POSE_27.upper)
-    poses = np.zeros((16, POSE_27.size))  # the root stays put; the mesh is shifted below
-    poses[:, hinge] = rng.uniform(POSE_27.lower[hinge], POSE_27.upper[hinge], (16, hinge.sum()))
+    poses = np.zeros((_POSES, POSE_27.size))  # the root stays put; the mesh is shifted below
+    poses[:, hinge] = rng.uniform(POSE_27.lower[hinge], POSE_27.upper[hinge], (_POSES, hinge.sum()))
     shift = np.array([0.0, 0.0, distance_m]) - subject.vertices(poses[0]).mean(axis=0)
 
     def skin(frame: int) -> np.ndarray:
@@ -133,14 +137,17 @@ def run_render_benchmark(
         "faces": len(faces),
         "pixels": int(first.mask.sum()),
         "repeats": repeats,
-        "render_ms": _timings_ms(lambda _: render(camera, vertices, faces), repeats),
+        "render_ms": None,
         "skin_and_render_ms": None,
         "baseline": "trimesh ray casting (pixels in the mesh's box)",
         "baseline_repeats": baseline_repeats,
     }
+    # the render alone sees the same posed meshes as skinning + render, skinned beforehand
+    posed = [vertices] if workload.skin is None else [workload.skin(k) for k in range(_POSES)]
+    result["render_ms"] = _timings_ms(
+        lambda frame: render(camera, posed[frame % len(posed)], faces), repeats)
     if workload.skin is not None:
         skin = workload.skin
-        skin(0)
         result["skin_and_render_ms"] = _timings_ms(
             lambda frame: render(camera, skin(frame), faces), repeats
         )
