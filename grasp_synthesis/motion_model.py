@@ -24,7 +24,7 @@ from numba import njit
 from sklearn.mixture import GaussianMixture
 
 from .database.format import DEFAULT_PATH as DATABASE_PATH
-from .database.format import load_database
+from .database.format import load_database, read_archive
 from .grips import GRIPS
 
 FORMAT, VERSION = "handgrasp-closing-models", 1
@@ -252,21 +252,18 @@ def save_models(path: Path | str, models: dict[str, ClosingModel]) -> None:
 def load_models(path: Path | str | None = None) -> dict[str, ClosingModel]:
     """The closing models by grip; ModelFileError if the file is missing or corrupt."""
     path = Path(path or DEFAULT_PATH)
-    if not path.is_file():
-        raise ModelFileError(f"no closing models at {path}; build them with "
-                             "python -m grasp_synthesis.database.build")
+    data = read_archive(path, "closing models", ModelFileError)
     try:
-        with np.load(path, allow_pickle=False) as data:
-            if str(data["format"]) != FORMAT or int(data["version"]) != VERSION:
-                raise ModelFileError(f"{path}: not a {FORMAT} v{VERSION} file")
-            models = {}
-            for grip in data["grips"]:
-                values = {name: data[f"{grip}.{name}"] for name in _FIELDS}
-                values["n_sequences"] = int(values["n_sequences"])
-                models[str(grip)] = ClosingModel(str(grip), **values)
+        if str(data["format"]) != FORMAT or int(data["version"]) != VERSION:
+            raise ModelFileError(f"{path}: not a {FORMAT} v{VERSION} file")
+        models = {}
+        for grip in data["grips"]:
+            values = {name: data[f"{grip}.{name}"] for name in _FIELDS}
+            values["n_sequences"] = int(values["n_sequences"])
+            models[str(grip)] = ClosingModel(str(grip), **values)
     except ModelFileError:
         raise
-    except Exception as error:
+    except Exception as error:  # a missing array or a value of the wrong kind
         raise ModelFileError(f"{path}: unreadable closing models ({error})") from None
     for grip, m in models.items():
         if (grip not in GRIPS or m.motion_basis.shape[1] != len(m.motion_mean)

@@ -52,17 +52,22 @@ def save_database(path: Path | str, sequences: list[Sequence], fps: float) -> No
         contact_surface=np.array([c[4] for c in contacts]))
 
 
+def read_archive(path: Path, what: str, error: type[ValueError]) -> dict[str, np.ndarray]:
+    """Every array of the .npz ``path`` (never unpickled); ``error`` naming ``what`` when the
+    file is missing or unreadable."""
+    if not path.is_file():
+        raise error(f"no {what} at {path}; build it with python -m grasp_synthesis.database.build")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {name: data[name] for name in data.files}
+    except Exception as exc:  # zip, header and dtype errors of a damaged file
+        raise error(f"{path}: unreadable {what} ({exc})") from None
+
+
 def load_database(path: Path | str | None = None) -> dict[str, np.ndarray]:
     """The database's arrays, checked against :data:`SCHEMA`; DatabaseFileError if bad."""
     path = Path(path or DEFAULT_PATH)
-    if not path.is_file():
-        raise DatabaseFileError(f"no grasp database at {path}; build it with "
-                                "python -m grasp_synthesis.database.build")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {name: data[name] for name in data.files}
-    except Exception as error:  # zip, header and dtype errors of a damaged file
-        raise DatabaseFileError(f"{path}: unreadable grasp database ({error})") from None
+    arrays = read_archive(path, "grasp database", DatabaseFileError)
     for name, (kind, ndim) in SCHEMA.items():
         if name not in arrays:
             raise DatabaseFileError(f"{path}: missing array {name!r}")
