@@ -472,7 +472,7 @@ def _components(depth_mm: np.ndarray, window: _Window, camera: PinholeCamera,
                 continuity_mm: float) -> tuple[np.ndarray, np.ndarray]:
     """Depth-continuous components of the window: labels (window h, w) int64 (-1 = none) and
     stats (n_labels, 10) (count, sums of x, y, z, then min/max of x, y, z; metres)."""
-    depth = np.ascontiguousarray(depth_mm[window.row0:window.row1, window.col0:window.col1])
+    depth = depth_mm[window.row0:window.row1, window.col0:window.col1]  # a view, not a copy
     usable = np.empty(depth.shape, dtype=np.bool_)
     _usable_kernel(depth, float(window.near_mm), float(window.far_mm),
                    np.asarray(window.centre, float), float(window.radius_m),
