@@ -5,7 +5,10 @@ judge it: the closing fingers follow their synergy (:func:`finger_pose`) from op
 the other fingers hold a fixed posture; ``contact_bones`` are the annotated contacts;
 ``antagonists`` the finger pairs that squeeze against each other (E2 of Eq. III.9);
 ``elevation`` the approach (0: from the side, palm facing the object, thumb up; 90 deg: from
-above, palm down, fingers pointing away from the body).
+above, palm down, fingers pointing away from the body); ``whole_finger`` grips (power, hook)
+touch with the palm side of every phalanx, not only the fingertip pads: a finger wrapped round
+an object or bearing it in a hook touches where its skin meets the surface, so for those grips
+a finger's contact (and the palm's) may be anywhere on that side of it.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ class GripMode:
     rest_posture: str = "tucked"  # the fingers that do not close: "tucked", "relaxed", "straight"
     spread: float = 0.0            # extra abduction of the closing fingers (rad)
     thumb: str = "oppose"          # thumb synergy: "oppose" (pad to the finger pads) or "wrap"
+    whole_finger: bool = False     # a finger (palm) contact: the palm side of the finger (palm)
 
 
 def _pairs(a: str, others: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
@@ -40,7 +44,7 @@ _TIPS = {f: f"{f}_distal" for f in FINGERS}
 GRIPS: dict[str, GripMode] = {g.name: g for g in (
     GripMode("power", FINGERS, ("palm",) + tuple(_TIPS.values()),
              _pairs("palm", ("index_distal", "middle_distal")) + (("thumb_distal", "ring_distal"),),
-             0.0, thumb="wrap"),
+             0.0, thumb="wrap", whole_finger=True),
     GripMode("spherical", FINGERS, tuple(_TIPS.values()),
              _pairs("thumb_distal", ("index_distal", "middle_distal", "ring_distal", "pinky_distal")),
              90.0, spread=0.15),
@@ -55,7 +59,7 @@ GRIPS: dict[str, GripMode] = {g.name: g for g in (
     GripMode("hook", ("index", "middle", "ring", "pinky"),
              ("palm", "index_distal", "middle_distal", "ring_distal", "pinky_distal"),
              _pairs("palm", ("index_distal", "middle_distal", "ring_distal")), 0.0,
-             rest_posture="straight"),
+             rest_posture="straight", whole_finger=True),
     GripMode("disk", FINGERS, tuple(_TIPS.values()),
              _pairs("thumb_distal", ("index_distal", "middle_distal", "ring_distal", "pinky_distal")),
              90.0, spread=0.3),

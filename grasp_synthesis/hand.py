@@ -51,6 +51,17 @@ class HandGeometry:
         bones = PALM_SKIN if bone == "palm" else (bone,)
         return np.flatnonzero(np.isin(self.dominant, [BONE_NAMES.index(b) for b in bones]))
 
+    def palm_side_vertices(self, bone: str) -> np.ndarray:
+        """The part of :meth:`bone_vertices` on the palm side of each bone: in the rest pose
+        (fingers straight, the palm facing -z) below that bone's mean vertex height."""
+        rest = self.vertices(np.zeros(len(self.lower)))
+        ids = self.bone_vertices(bone)
+        keep = np.zeros(len(ids), dtype=bool)
+        for b in np.unique(self.dominant[ids]):
+            mine = self.dominant[ids] == b
+            keep[mine] = rest[ids[mine], 2] < rest[ids[mine], 2].mean()
+        return ids[keep]
+
     def vertices(self, q: np.ndarray) -> np.ndarray:
         """All posed vertices (n, 3) of the 33-DoF pose q."""
         return self.model.vertices(None, None, q)

@@ -53,6 +53,9 @@ _LIFT = 0.10
 _PATH_STRIDE = 3
 #: a contact link's pad: its skin within this distance of the annotated contact vertex (m)
 PAD_RADIUS = 0.012
+#: a finger's phalanges, proximal to distal (the skin of a whole-finger contact)
+PHALANGES = {f: (f"{f}_proximal", f"{f}_middle", f"{f}_distal")
+             for f in ("index", "middle", "ring", "pinky")}
 
 
 @dataclass(frozen=True)
@@ -113,12 +116,19 @@ class Synthesizer:
         self._examples = self._index_examples()
 
     def contact_groups(self, grip: str) -> list[np.ndarray]:
-        """Per contact link of the grip, the skin vertices near its annotated contact point
-        (within :data:`PAD_RADIUS` of it at rest, on the same bone)."""
+        """Per contact link of the grip, the skin vertices that may touch for it: near its
+        annotated contact point (within :data:`PAD_RADIUS` of it at rest, on the same bone);
+        for a ``whole_finger`` grip, a finger's link is the palm side of all its phalanges
+        and the palm's the palm side of the metacarpals (the thumb keeps its pad)."""
         if grip not in self._groups:
             rest = self.hand.vertices(np.zeros(33))
             groups = []
-            for v in self.models[grip].contact_vertices:
+            for link, v in zip(GRIPS[grip].contact_bones, self.models[grip].contact_vertices):
+                finger = link.split("_")[0]
+                if GRIPS[grip].whole_finger and finger != "thumb":
+                    bones = ("palm",) if link == "palm" else PHALANGES[finger]
+                    groups.append(np.concatenate([self.hand.palm_side_vertices(b) for b in bones]))
+                    continue
                 same = np.flatnonzero(self.hand.dominant == self.hand.dominant[v])
                 groups.append(same[np.linalg.norm(rest[same] - rest[v], axis=1) < PAD_RADIUS])
             self._groups[grip] = groups
@@ -179,11 +189,14 @@ class Synthesizer:
         """Exact penetration (mm), farthest contact (mm), LP result, contacts, their surface
         normals, reason."""
         vertices = self.hand.vertices(q_obj)
-        near = np.flatnonzero(field(vertices) < 0.005)
+        grid = field(vertices)
+        near = np.flatnonzero(grid < 0.005)
         signed = exact_signed_distance(obj.mesh, vertices[near]) if len(near) else np.zeros(1)
         penetration = max(0.0, -float(signed.min()), -float(vertices[:, 2].min())) * 1000
         groups = self.contact_groups(model.grip)
-        candidates = np.concatenate(groups)
+        # exact distances for each link's skin within two grid cells of its nearest (by grid)
+        candidates = np.concatenate([g[np.abs(grid[g]) <= np.abs(grid[g]).min() + 2 * field.spacing]
+                                     for g in groups])
         exact = np.full(len(vertices), np.inf)
         exact[candidates] = unsigned_distance(obj.mesh, vertices[candidates])[0]
         ids = nearest_in_groups(exact, groups)

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from grasp_synthesis.grips import GRIPS
 from grasp_synthesis.objects import parse_object_spec
 from grasp_synthesis.plan import GraspSynthesisError
 from grasp_synthesis.synthesis import default_synthesizer, synthesize
@@ -98,3 +99,29 @@ def test_one_swarm_over_several_grips_returns_a_passing_grasp_of_one_of_them() -
     assert attempt.grip in grips and not attempt.reason
     assert attempt.penetration_mm <= 1.0 and attempt.contact_mm <= 2.0 and attempt.lp.feasible
     assert len(attempt.contacts) == len(synth.models[attempt.grip].contact_vertices)
+
+
+def test_whole_finger_grips_may_touch_with_any_phalanx_on_the_palm_side() -> None:
+    synth = default_synthesizer()
+    hand = synth.hand
+    rest = hand.vertices(np.zeros(33))
+    power, spherical = synth.contact_groups("power"), synth.contact_groups("spherical")
+    index = power[GRIPS["power"].contact_bones.index("index_distal")]
+    bones = {BONE_NAMES[b] for b in hand.dominant[index]}
+    assert bones == {"index_proximal", "index_middle", "index_distal"}
+    # the palm side only: below the phalanx's centre line with the palm facing -z at rest
+    whole = hand.bone_vertices("index_middle")
+    assert rest[index[hand.dominant[index] == BONE_NAMES.index("index_middle")], 2].max() \
+        < rest[whole, 2].mean()
+    # a pad grip's link stays the pad round its annotated vertex; the power thumb too
+    tip = spherical[GRIPS["spherical"].contact_bones.index("index_distal")]
+    assert {BONE_NAMES[b] for b in hand.dominant[tip]} == {"index_distal"}
+    thumb = power[GRIPS["power"].contact_bones.index("thumb_distal")]
+    assert {BONE_NAMES[b] for b in hand.dominant[thumb]} == {"thumb_distal"}
+
+
+def test_power_grasp_of_the_small_cube_touches_with_palm_and_every_finger() -> None:
+    plan = synthesize(parse_object_spec("cube:0.05"), "power")
+    assert plan.lp_feasible and plan.max_penetration_mm <= 1.0 and plan.max_contact_distance_mm <= 2.0
+    fingers = [c.bone.split("_")[0] for c in plan.contacts]
+    assert fingers[1:] == ["thumb", "index", "middle", "ring", "pinky"]
