@@ -3,7 +3,8 @@
 For up to ``slots`` contact patches k (one per hand link), each with a centre of pressure r_k
 (relative to the object's COM) and an inward normal n_k, find forces f_k = B_k lambda_k inside a
 polyhedral friction cone (``edges`` unit generators, lambda >= 0) and torsional torques l_k n_k
-(|l_k| <= ``torsion_radius`` times the normal force), each patch pressing with at least
+(|l_k| <= ``torsion_radius`` times the normal force; one lever, or one per slot with 0 where the
+simulated link has no spinning friction), each patch pressing with at least
 ``min_normal`` newtons (0: the paper's problem; > 0 a grip-force floor), minimising
 
     a1 |sum f_k + G - f_v|^2 + a2 |(sum r_k x f_k + l_k n_k - tau_v) / L|^2
@@ -64,12 +65,15 @@ class ContactForceQP:
     """Eq. III.23 for up to ``slots`` patches; :meth:`solve` updates the problem and solves."""
 
     def __init__(self, slots: int, mu: float, length: float, edges: int = 4,
-                 torsion_radius: float = TORSION_RADIUS, alphas: tuple[float, ...] = ALPHAS,
-                 min_normal: float = 0.0) -> None:
+                 torsion_radius: float | np.ndarray = TORSION_RADIUS,
+                 alphas: tuple[float, ...] = ALPHAS, min_normal: float = 0.0) -> None:
         if not (slots > 0 and mu > 0 and length > 0 and edges >= 3):
             raise ValueError("need slots > 0, mu > 0, length > 0 and edges >= 3")
         self.slots, self.mu, self.length, self.edges = slots, mu, length, edges
-        self.torsion_radius, self.alphas, self.min_normal = torsion_radius, alphas, min_normal
+        #: (slots,) each patch's torsion lever, m (0: no torsional torque)
+        self.torsion_radius = np.broadcast_to(np.asarray(torsion_radius, dtype=float),
+                                              (slots,)).copy()
+        self.alphas, self.min_normal = alphas, min_normal
         e = slots * edges
         self._n = e + slots + 6
         self._lam, self._l, self._w = slice(0, e), slice(e, e + slots), slice(e + slots, self._n)
@@ -80,10 +84,11 @@ class ContactForceQP:
                            eps_rel=1e-4, max_iter=400, adaptive_rho=True, check_termination=5)
         self._ext = self._solver._solver
         self._q = np.zeros(self._n)
-        self._gens = np.zeros((slots, edges, 3))
-        self._active: np.ndarray | None = None
+        self._active = np.zeros(slots, bool)
         self._mus = np.full(slots, mu)
-        self._points = self._normals = np.zeros((slots, 3))
+        self._points, self._normals = np.zeros((slots, 3)), np.zeros((slots, 3))
+        self._q_weights = -2 * self._w_weights
+        self._refresh(self._active, self._points, np.tile([0.0, 0, 1], (slots, 1)), self._mus)
         #: how many solves rebuilt the wrench map (the rest reused the factorisation)
         self.refreshes = 0
 
@@ -141,7 +146,7 @@ class ContactForceQP:
                 for i in range(m):
                     share_at[s].append(len(rows))
                     rows.append(base + sign_row + s), cols.append(s * m + i)
-                    fixed_vals.append(self.torsion_radius * normal_share)
+                    fixed_vals.append(self.torsion_radius[s] * normal_share)
                 rows.append(base + sign_row + s), cols.append(k * m + s), fixed_vals.append(sign)
         base += 2 * k
         for s in range(k):  # normal force of each patch (>= min_normal while in contact)
@@ -149,7 +154,8 @@ class ContactForceQP:
                 share_at[s].append(len(rows))
                 rows.append(base + s), cols.append(s * m + i), fixed_vals.append(normal_share)
         self._share_at = np.array(share_at)  # (k, 3 m): 2 m torsion entries, then m normal
-        self._share_scale = np.repeat([self.torsion_radius, 1.0], [2 * m, m])
+        self._share_scale = np.hstack([np.repeat(self.torsion_radius[:, None], 2 * m, 1),
+                                       np.ones((k, m))])
         n_rows = base + k
         ids = np.arange(1, len(rows) + 1, dtype=float)
         A = sp.csc_matrix((ids, (rows, cols)), shape=(n_rows, n))
@@ -182,19 +188,24 @@ class ContactForceQP:
         change and the solve reuses the factorisation.
         """
         active = np.asarray(active, dtype=bool)
-        normals = np.where(active[:, None], normals, [0.0, 0, 1])
-        mus = np.full(self.slots, self.mu) if mus is None else np.where(active, mus, self.mu)
-        if self._active is None or (mus != self._mus).any() or _moved(active, points, normals, self._active, self._points,
-                                          self._normals, self.refresh_distance**2,
-                                          np.cos(self.refresh_angle)):
+        normals = np.array(normals, dtype=float)
+        mus = np.full(self.slots, self.mu) if mus is None else np.array(mus, dtype=float)
+        floors = (np.full(self.slots, self.min_normal) if floors is None
+                  else np.array(floors, dtype=float))
+        normal_rows = self._lower[self._normal_rows]
+        refresh, new_floors = _prepare(active, points, normals, mus, floors, self.mu,
+                                       self._active, self._points, self._normals, self._mus,
+                                       normal_rows, self.refresh_distance**2,
+                                       np.cos(self.refresh_angle))
+        if refresh:
             self._refresh(active, points, normals, mus)
-        floors = np.where(active, self.min_normal if floors is None else floors, 0.0)
-        if (floors != self._lower[self._normal_rows]).any():
+            self.refreshes += 1
+        if new_floors:
             self._lower[self._normal_rows] = floors
             self._ext.update_data_vec(q=None, l=self._lower, u=None)
         w = self._w.start
-        self._q[w:w + 3] = -2 * self._w_weights[:3] * target_force
-        self._q[w + 3:w + 6] = -2 * self._w_weights[3:] * target_torque
+        np.multiply(target_force, self._q_weights[:3], out=self._q[w:w + 3])
+        np.multiply(target_torque, self._q_weights[3:], out=self._q[w + 3:w + 6])
         # the extension's solver object: osqp.OSQP's wrappers around these two calls rebuild
         # an info namespace and warn on every solve, costing more than the solve itself
         self._ext.update_data_vec(q=self._q, l=None, u=None)
@@ -235,7 +246,6 @@ class ContactForceQP:
         self._gens = gens
         self._active, self._points, self._normals = active.copy(), points.copy(), normals.copy()
         self._mus = mus.copy()
-        self.refreshes += 1
 
 
 def _grams(mus: np.ndarray, edges: int) -> np.ndarray:
@@ -244,22 +254,28 @@ def _grams(mus: np.ndarray, edges: int) -> np.ndarray:
     return np.einsum("kid,kjd->kij", gens, gens)
 
 
-@njit(cache=True)
-def _moved(active, points, normals, last_active, last_points, last_normals, distance2, cos_angle):
-    """True when the active set changed or an active patch moved or turned too far."""
+@njit(cache=True, nogil=True)
+def _prepare(active, points, normals, mus, floors, mu, last_active, last_points, last_normals,
+             last_mus, last_floors, distance2, cos_angle):
+    """In place: patches out of contact get the normal +z, ``mu`` and no floor. Returns
+    (refresh: the active set or a friction changed, or an active patch moved or turned too far
+    since the last refresh; the floors changed)."""
+    refresh = new_floors = False
     for k in range(active.shape[0]):
-        if active[k] != last_active[k]:
-            return True
         if not active[k]:
-            continue
-        d = 0.0
-        c = 0.0
-        for i in range(3):
-            d += (points[k, i] - last_points[k, i]) ** 2
-            c += normals[k, i] * last_normals[k, i]
-        if d > distance2 or c < cos_angle:
-            return True
-    return False
+            normals[k, 0], normals[k, 1], normals[k, 2] = 0.0, 0.0, 1.0
+            mus[k], floors[k] = mu, 0.0
+        new_floors |= floors[k] != last_floors[k]
+        if active[k] != last_active[k] or mus[k] != last_mus[k]:
+            refresh = True
+        elif active[k] and not refresh:
+            d = 0.0
+            c = 0.0
+            for i in range(3):
+                d += (points[k, i] - last_points[k, i]) ** 2
+                c += normals[k, i] * last_normals[k, i]
+            refresh = d > distance2 or c < cos_angle
+    return refresh, new_floors
 
 
 @njit(cache=True)

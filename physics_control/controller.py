@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial.transform import Rotation
 
-from .contact_qp import ContactForceQP, QPSolution
+from .contact_qp import TORSION_RADIUS, ContactForceQP, QPSolution
 from .hand_urdf import JOINT_AXES, PRISMATIC, URDF_JOINTS
 from .options import MODES
 from .rotations import rotation_error
@@ -234,11 +234,14 @@ def grasp_torques_reference(forces: np.ndarray, torsion: np.ndarray, points: np.
 
 
 @njit(cache=True, nogil=True)
-def _floors_kernel(normals, gravity, floor, transverse, out):
+def _patch_limits_kernel(normals, gravity, floor, transverse, mu, sloped_mu, sloped, floors, mus):
+    """Each patch's grip floor (``floor`` where it squeezes across gravity, else 0) and friction
+    (``sloped_mu`` where it presses along gravity, else ``mu``)."""
     g = max(np.sqrt(gravity[0] ** 2 + gravity[1] ** 2 + gravity[2] ** 2), 1e-9)
     for k in range(normals.shape[0]):
         along = normals[k, 0] * gravity[0] + normals[k, 1] * gravity[1] + normals[k, 2] * gravity[2]
-        out[k] = floor if abs(along) < transverse * g else 0.0
+        floors[k] = floor if abs(along) < transverse * g else 0.0
+        mus[k] = sloped_mu if along > sloped * g else mu
 
 
 class GraspController:
@@ -250,7 +253,8 @@ class GraspController:
     def __init__(self, mode: str, dt: float, mu: float, object_size: float, slots: int,
                  table: dict[str, tuple[float, float]] = CONTROL_GAINS,
                  min_normal: float = 0.0, gain_scale: float = 1.0,
-                 sloped_mu: float | None = None) -> None:
+                 sloped_mu: float | None = None,
+                 torsion_radius: float | np.ndarray = TORSION_RADIUS) -> None:
         if mode not in MODES:
             raise ValueError(f"controller must be one of {MODES}, got {mode!r}")
         self.mode, self.dt = mode, dt
@@ -259,11 +263,12 @@ class GraspController:
         #: friction: the tangential forces they ask for are carried by friction)
         self.object_gains = tuple(gain_scale * g for g in
                                   table["object_translate"] + table["object_rotate"])
+        self._object_gains = np.array(self.object_gains)
         self.min_normal = min_normal
         #: the friction the QP uses on sloped patches (None: ``mu`` on every patch)
-        self.mu, self.sloped_mu = mu, sloped_mu
-        self.qp = (ContactForceQP(slots, mu, object_size, min_normal=min_normal)
-                   if mode == "full" else None)
+        self.mu, self.sloped_mu = mu, mu if sloped_mu is None else sloped_mu
+        self.qp = (ContactForceQP(slots, mu, object_size, torsion_radius=torsion_radius,
+                                  min_normal=min_normal) if mode == "full" else None)
         self.last_qp: QPSolution | None = None
 
     def set_mass_matrix(self, mass_matrix: np.ndarray) -> None:
@@ -275,27 +280,24 @@ class GraspController:
         """tau_active by stable PD with the last :meth:`set_mass_matrix`."""
         return stable_pd_factored(q, qd, q_ref, qd_ref, self._factor, self.kp, self.kd, self.dt)
 
-    def _floors(self, normals: np.ndarray, gravity: np.ndarray) -> np.ndarray:
-        """The grip floor applies to patches that squeeze across gravity (|n . g^| < 0.7):
-        pressing harder on top of the object or under it only loads the other contacts."""
-        out = np.empty(len(normals))
-        _floors_kernel(normals, gravity, self.min_normal, _TRANSVERSE, out)
-        return out
-
-    def _mus(self, normals: np.ndarray, gravity: np.ndarray) -> np.ndarray | None:
-        """Each patch's friction in the QP: ``sloped_mu`` where the patch presses along
-        gravity (n . g^ > 0.2), the margin's ``mu`` elsewhere."""
-        if self.sloped_mu is None:
-            return None
-        g = max(float(np.sqrt(gravity @ gravity)), 1e-9)
-        return np.where(normals @ gravity > _SLOPED * g, self.sloped_mu, self.mu)
+    def limits(self, normals: np.ndarray, gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each patch's grip floor and friction in the QP. The floor applies to patches that
+        squeeze across gravity (|n . g^| < 0.7): pressing harder on top of the object or under
+        it only loads the other contacts. The friction is ``sloped_mu`` where the patch presses
+        along gravity (n . g^ > 0.2), the margin's ``mu`` elsewhere."""
+        floors, mus = np.empty(len(normals)), np.empty(len(normals))
+        _patch_limits_kernel(normals, gravity, self.min_normal, _TRANSVERSE, self.mu,
+                             self.sloped_mu, _SLOPED, floors, mus)
+        return floors, mus
 
     def contact_forces(self, active: np.ndarray, points_rel: np.ndarray, normals: np.ndarray,
                        ref: np.ndarray, now: np.ndarray, mass: float, inertia: np.ndarray,
                        gravity: np.ndarray) -> QPSolution:
         """The QP's forces for the patches (COPs relative to the COM) realising Eq. III.22
         (``ref``, ``now``, ``inertia`` as for :func:`virtual_wrench`)."""
-        force, torque = virtual_wrench(ref, now, mass, inertia, self.object_gains)
-        self.last_qp = self.qp.solve(active, points_rel, normals, force - mass * gravity, torque,
-                                     self._floors(normals, gravity), self._mus(normals, gravity))
+        wrench = np.empty(6)
+        _virtual_wrench_kernel(ref, now, mass, inertia, self._object_gains, wrench)
+        wrench[:3] -= mass * gravity
+        self.last_qp = self.qp.solve(active, points_rel, normals, wrench[:3], wrench[3:],
+                                     *self.limits(normals, gravity))
         return self.last_qp

@@ -22,8 +22,8 @@ from .world import GRAVITY, SimWorld
 
 #: stages timed in every step, in loop order
 STAGES = ("state", "dynamics", "pd", "contacts", "qp", "jacobian", "step")
-#: multi-rate control: steps between evaluations of the hand's gravity torques h(q) and of the
-#: joint frames of J^T f; the PD and the QP run every step on the current state and contacts
+#: multi-rate control: steps between evaluations of the hand's gravity torques h(q); the PD,
+#: the QP and J^T f (its joint frames by our forward kinematics) run every step
 MODEL_EVERY = 2
 #: steps between evaluations of the joint-space inertia M(q) (it only shapes stable PD's
 #: damping; 0.12 ms a call) and its factor
@@ -103,7 +103,7 @@ class Episode:
         self.controller = GraspController(
             mode, reference.dt, obj.friction * friction_margin, size, len(self.world.links),
             table=table, min_normal=grip_floor * obj.mass * GRAVITY, gain_scale=obj.friction,
-            sloped_mu=obj.friction)
+            sloped_mu=obj.friction, torsion_radius=self.world.torsion_radii)
         self.chain = self.world.chain_mask()
         self.planned = tuple(self.world.link_bones.index(b) for b in reference.contact_bones)
         #: (steps, 13) the object's COM reference: pose, velocity, angular velocity
@@ -138,7 +138,6 @@ class Episode:
                 ctl.set_mass_matrix(world.mass_matrix(q))
             if i % self.model_every == 0:
                 gravity_tau = world.gravity_torques(q)
-                frames = None
             t2 = clock()
             tau = ctl.active(q, qd, ref.q[i], ref.qd[i])
             if ctl.mode != "pd":
@@ -156,11 +155,9 @@ class Episode:
                     t5 = clock()
                     qp_times.append(t5 - t4)
                     qp_failures += not solution.solved
-                    if frames is None:
-                        frames = world.link_frames(forward_kinematics=False)
                     # patches out of contact carry zero force and torsion
                     tau += grasp_torques(solution.forces, solution.torsion, patches.points,
-                                         patches.normals, frames, self.chain)
+                                         patches.normals, world.joint_frames(q), self.chain)
                 else:
                     t4 = t5 = clock()
             t6 = clock()

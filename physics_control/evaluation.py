@@ -127,15 +127,17 @@ def capture_contacts(step: int, store: dict) -> Event:
         if i == step:
             store["patches"] = world.contact_patches()
             store["com"] = world.object_state().position
+            store["torsion_radii"] = world.torsion_radii
     return event
 
 
 # -- the LP's prediction ------------------------------------------------------------------------
 def lp_min_friction(points: np.ndarray, normals: np.ndarray, weight: np.ndarray,
-                    edges: int = 8, torsion_radius: float = TORSION_RADIUS) -> float:
+                    edges: int = 8, torsion_radius: float | np.ndarray = TORSION_RADIUS) -> float:
     """Smallest friction coefficient for which contact forces at ``points`` (k, 3, relative to
     the COM) with inward ``normals`` (k, 3) inside friction pyramids, plus torsional torques
-    |l_k| <= ``torsion_radius`` x friction x normal force (the pads' spinning friction), can
+    |l_k| <= ``torsion_radius`` (one, or (k,) per patch) x friction x normal force (the pads'
+    spinning friction), can
     hold the object against ``weight`` (3,) (bisection over feasibility LPs); inf if none."""
     k = len(points)
     if k == 0:
@@ -150,11 +152,11 @@ def lp_min_friction(points: np.ndarray, normals: np.ndarray, weight: np.ndarray,
         A_eq[3:, len(gens):] = normals.T
         b_eq = np.concatenate([-np.asarray(weight, dtype=float), np.zeros(3)])
         # |l_k| <= r mu f_n,k with f_n,k = sum_i lambda_ki / sqrt(1 + mu^2)
-        share = torsion_radius * mu / np.sqrt(1 + mu**2)
+        share = np.broadcast_to(torsion_radius, (k,)) * mu / np.sqrt(1 + mu**2)
         A_ub = np.zeros((2 * k, len(gens) + k))
         for c in range(k):
             for sign, row in ((1.0, c), (-1.0, k + c)):
-                A_ub[row, c * edges: (c + 1) * edges] = -share
+                A_ub[row, c * edges: (c + 1) * edges] = -share[c]
                 A_ub[row, len(gens) + c] = sign
         res = linprog(np.zeros(len(gens) + k), A_ub=A_ub, b_ub=np.zeros(2 * k), A_eq=A_eq,
                       b_eq=b_eq, bounds=[(0, None)] * len(gens) + [(None, None)] * k,
@@ -217,7 +219,8 @@ class Evaluator:
             obj = self.plan.object
             outcome["lp_min_friction"] = lp_min_friction(
                 patches.points[patches.active] - store["com"], patches.normals[patches.active],
-                obj.mass * np.array([0, 0, -GRAVITY]))
+                obj.mass * np.array([0, 0, -GRAVITY]),
+                torsion_radius=store["torsion_radii"][patches.active])
             outcome["contact_links"] = int(patches.active.sum())
         return outcome
 

@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 from grasp_synthesis.objects import GraspObject
 
 from .contact_qp import TORSION_RADIUS
-from .hand_urdf import LINK_BONES, URDF_JOINTS, write_hand_urdf
+from .hand_urdf import JOINT_AXES, LINK_BONES, PRISMATIC, URDF_JOINTS, write_hand_urdf
 from .root import RootMount
 from .rotations import quaternion_matrix, quaternion_multiply
 
@@ -29,6 +29,9 @@ HAND_FRICTION = 1.0
 #: torsional friction of the soft finger pads, m: the QP's torsion lever (Bullet combines it
 #: with the object's friction coefficient)
 PAD_TORSION = TORSION_RADIUS
+#: the links with pads (spinning friction): the fingertips; on the other links the torsional
+#: friction rows cost Bullet's solver a fifth of its step (README, Speed)
+PAD_BONES = tuple(b for b in LINK_BONES if b.endswith("_distal"))
 #: iterations of Bullet's contact solver per step (pybullet's default is 50): 10 gives the same
 #: evaluation of the 70 mm cube grip at about half the step's cost (README, Speed)
 SOLVER_ITERATIONS = 10
@@ -95,11 +98,19 @@ class SimWorld:
         self.links = np.array([links[b] for b in self.link_bones])
         p.setJointMotorControlArray(self.hand, self.joints, p.VELOCITY_CONTROL,
                                     forces=[0.0] * len(self.joints), physicsClientId=c)
+        pads = {int(links[b]) for b in PAD_BONES}
         for link in [-1] + self.joints:
             p.changeDynamics(self.hand, link, lateralFriction=HAND_FRICTION, linearDamping=0.0,
                              angularDamping=0.0, jointDamping=0.0,
-                             spinningFriction=PAD_TORSION, physicsClientId=c)
+                             spinningFriction=PAD_TORSION if link in pads else 0.0,
+                             physicsClientId=c)
+        #: (links,) each collision link's torsion lever, m (PAD_TORSION on pads, else 0)
+        self.torsion_radii = np.array([PAD_TORSION if b in PAD_BONES else 0.0
+                                       for b in self.link_bones])
         self._zeros = [0.0] * len(self.joints)
+        self._parents = np.array([p.getJointInfo(self.hand, j, physicsClientId=c)[16]
+                                  for j in self.joints])
+        self._origins = _joint_origins(self.link_frames(), self._parents)
         self._slot = {int(link): k for k, link in enumerate(self.links)}
         self.body = self._load_object(obj)
         self.com_offset = self._com_offset()
@@ -208,18 +219,25 @@ class SimWorld:
         return np.array(p.calculateInverseDynamics(self.hand, q.tolist(), self._zeros,
                                                    self._zeros, physicsClientId=self.client))
 
-    def link_frames(self, forward_kinematics: bool = True) -> np.ndarray:
-        """(33, 7) world position and quaternion (x y z w) of every joint's child link frame;
-        without ``forward_kinematics`` as the last step left them (half the cost; stale after
-        :meth:`reset_hand`)."""
-        states = p.getLinkStates(self.hand, self.joints,
-                                 computeForwardKinematics=int(forward_kinematics),
+    def link_frames(self) -> np.ndarray:
+        """(33, 7) world position and quaternion (x y z w) of every joint's child link frame
+        (the joint's frame: its origin, and its axis in JOINT_AXES), by pybullet's forward
+        kinematics."""
+        states = p.getLinkStates(self.hand, self.joints, computeForwardKinematics=1,
                                  physicsClientId=self.client)
         return np.array([s[4] + s[5] for s in states])
 
+    def joint_frames(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`link_frames` at joint positions ``q`` (33,) by our own forward kinematics
+        (a numba kernel over the joint origins read at load time; a twentieth of pybullet's
+        call, and never stale)."""
+        out = np.empty((len(self.joints), 7))
+        _fk_kernel(q, self._origins, self._parents, JOINT_AXES, PRISMATIC, out)
+        return out
+
     def chain_mask(self) -> np.ndarray:
         """(links, 33) bool: joint j moves collision link k (k in ``link_bones`` order)."""
-        parents = [p.getJointInfo(self.hand, j, physicsClientId=self.client)[16] for j in self.joints]
+        parents = self._parents
         mask = np.zeros((len(self.links), len(self.joints)), dtype=bool)
         for k, link in enumerate(self.links):
             j = int(link)
@@ -305,3 +323,52 @@ def _patches(rows, active, points, normals, force):
             for c in range(3):
                 points[k, c] /= weight[k]
                 normals[k, c] /= norm
+
+
+def _joint_origins(frames: np.ndarray, parents: np.ndarray) -> np.ndarray:
+    """(33, 7) each joint's fixed frame in its parent link's frame (the whole mount for the
+    first), from the link frames (33, 7) at q = 0."""
+    out = frames.copy()
+    for j, parent in enumerate(parents):
+        if parent >= 0:
+            inverse = Rotation.from_quat(frames[parent, 3:]).inv()
+            out[j, :3] = inverse.apply(frames[j, :3] - frames[parent, :3])
+            out[j, 3:] = (inverse * Rotation.from_quat(frames[j, 3:])).as_quat()
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _qmul(ax, ay, az, aw, bx, by, bz, bw):
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
+
+
+@njit(cache=True, nogil=True)
+def _qrotate(qx, qy, qz, qw, vx, vy, vz):
+    """v rotated by the unit quaternion q (v + 2w (u x v) + 2 u x (u x v))."""
+    tx, ty, tz = 2 * (qy * vz - qz * vy), 2 * (qz * vx - qx * vz), 2 * (qx * vy - qy * vx)
+    return (vx + qw * tx + (qy * tz - qz * ty), vy + qw * ty + (qz * tx - qx * tz),
+            vz + qw * tz + (qx * ty - qy * tx))
+
+
+@njit(cache=True, nogil=True)
+def _fk_kernel(q, origins, parents, axes, prismatic, out):
+    """Link frames (33, 7): parent frame * origin * the joint's motion (parents come first)."""
+    for j in range(q.shape[0]):
+        ox, oy, oz = origins[j, 0], origins[j, 1], origins[j, 2]
+        rx, ry, rz, rw = origins[j, 3], origins[j, 4], origins[j, 5], origins[j, 6]
+        if prismatic[j]:
+            dx, dy, dz = _qrotate(rx, ry, rz, rw, axes[j, 0] * q[j], axes[j, 1] * q[j],
+                                  axes[j, 2] * q[j])
+            ox, oy, oz = ox + dx, oy + dy, oz + dz
+        else:
+            s, c = np.sin(0.5 * q[j]), np.cos(0.5 * q[j])
+            rx, ry, rz, rw = _qmul(rx, ry, rz, rw, axes[j, 0] * s, axes[j, 1] * s,
+                                   axes[j, 2] * s, c)
+        k = parents[j]
+        if k >= 0:
+            px, py, pz = _qrotate(out[k, 3], out[k, 4], out[k, 5], out[k, 6], ox, oy, oz)
+            ox, oy, oz = out[k, 0] + px, out[k, 1] + py, out[k, 2] + pz
+            rx, ry, rz, rw = _qmul(out[k, 3], out[k, 4], out[k, 5], out[k, 6], rx, ry, rz, rw)
+        out[j, 0], out[j, 1], out[j, 2] = ox, oy, oz
+        out[j, 3], out[j, 4], out[j, 5], out[j, 6] = rx, ry, rz, rw

@@ -89,3 +89,33 @@ def test_mismatched_joint_names_are_named() -> None:
     with pytest.raises(ValueError, match="order differs"):
         check_joint_names(names[:1] + list(JOINT_NAMES_33[2:]) + list(JOINT_NAMES_33[1:2]))
     check_joint_names(JOINT_NAMES_33)
+
+
+def test_our_forward_kinematics_match_pybullet(plan) -> None:
+    reference = build_reference(plan)
+    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
+    try:
+        rng = np.random.default_rng(3)
+        for row in rng.integers(reference.steps, size=3):
+            q = reference.q[row] + rng.normal(0, 0.3, len(reference.q[row]))
+            world.reset_hand(q)
+            ours, theirs = world.joint_frames(q), world.link_frames()
+            assert np.abs(ours[:, :3] - theirs[:, :3]).max() < 1e-6
+            same_sign = np.sign(np.einsum("jc,jc->j", ours[:, 3:], theirs[:, 3:]))[:, None]
+            assert np.abs(ours[:, 3:] - same_sign * theirs[:, 3:]).max() < 1e-6
+    finally:
+        world.close()
+
+
+def test_only_the_pads_have_torsional_friction(plan) -> None:
+    reference = build_reference(plan)
+    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
+    try:
+        import pybullet as p
+
+        for bone, link, radius in zip(world.link_bones, world.links, world.torsion_radii):
+            spinning = p.getDynamicsInfo(world.hand, int(link), physicsClientId=world.client)[7]
+            assert spinning == pytest.approx(radius)
+            assert (radius > 0) == bone.endswith("_distal")
+    finally:
+        world.close()

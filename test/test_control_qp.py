@@ -147,3 +147,15 @@ def test_per_patch_friction_matches_a_solver_built_with_it() -> None:
     narrow = ContactForceQP(SLOTS, 0.2, LENGTH).solve(active, points, normals, target,
                                                       np.zeros(3))
     assert lifted.forces.sum(0)[2] > narrow.forces.sum(0)[2] + 0.05
+
+
+def test_a_patch_without_a_torsion_lever_carries_no_torsion() -> None:
+    active, points, normals = _grip()
+    target_f, target_t = np.array([0, 0, 0.98]), np.array([0.01, 0, 0])
+    radii = np.full(SLOTS, 0.005)
+    everywhere = ContactForceQP(SLOTS, MU, LENGTH, torsion_radius=radii, min_normal=0.5)
+    assert abs(everywhere.solve(active, points, normals, target_f, target_t).torsion[2]) > 1e-3
+    radii[2] = 0.0
+    solution = ContactForceQP(SLOTS, MU, LENGTH, torsion_radius=radii, min_normal=0.5).solve(
+        active, points, normals, target_f, target_t)
+    assert solution.solved and abs(solution.torsion[2]) < 1e-5
