@@ -9,6 +9,7 @@ from hand_tracking.model import POSE_27, HandModel
 from hand_tracking.render.bench import hand_proxy_mesh
 from hand_tracking.render.camera import DEFAULT_CAMERA, PinholeCamera
 from hand_tracking.render.rasterizer import (
+    MeshRasterizer,
     depth_to_uint16,
     render,
     render_depth,
@@ -190,6 +191,42 @@ def test_visible_vertices_are_the_near_side():
 def test_bad_meshes_raise(vertices, faces, near, message):
     with pytest.raises(ValueError, match=message):
         render(DEFAULT_CAMERA, vertices, faces, near_m=near)
+
+
+def test_mesh_rasterizer_renders_each_pose_as_render_does():
+    """The faces are checked once; every pose then renders exactly as ``render``, and the
+    rasteriser keeps its own copy of the faces."""
+    mesh = trimesh.creation.icosphere(subdivisions=3, radius=0.04)
+    faces = np.array(mesh.faces)
+    rasterizer = MeshRasterizer(DEFAULT_CAMERA, faces, len(mesh.vertices))
+    faces[:] = 0  # the caller's array changes after construction
+    for seed in range(3):
+        vertices = posed(mesh, seed, 0.3)
+        expected = render(DEFAULT_CAMERA, vertices, mesh.faces)
+        result = rasterizer.render(vertices)
+        for name in ("depth_mm", "triangle_id", "vertex_id"):
+            np.testing.assert_array_equal(getattr(result, name), getattr(expected, name))
+        np.testing.assert_array_equal(rasterizer.render_depth(vertices), expected.depth_mm)
+    with pytest.raises(ValueError, match="the mesh has 642 vertices, got 641"):
+        rasterizer.render(vertices[:-1])
+    vertices[5, 1] = np.inf
+    with pytest.raises(ValueError, match="vertices must be finite"):
+        rasterizer.render_depth(vertices)
+
+
+def test_vertex_id_is_the_corner_with_the_largest_barycentric_weight():
+    """A triangle's pixels go to the corner whose barycentric weight is largest there."""
+    z = 0.3
+    corners_uv = np.array([[100.0, 40.0], [80.0, 80.0], [120.0, 80.0]])  # counter-clockwise
+    vertices = np.column_stack([
+        (corners_uv[:, 0] - DEFAULT_CAMERA.cx) / DEFAULT_CAMERA.fx * z,
+        (corners_uv[:, 1] - DEFAULT_CAMERA.cy) / DEFAULT_CAMERA.fy * z,
+        np.full(3, z),
+    ])
+    result = render(DEFAULT_CAMERA, vertices, [[0, 1, 2]])
+    assert result.vertex_id[45, 100] == 0 and result.vertex_id[78, 84] == 1
+    assert result.vertex_id[78, 116] == 2
+    assert set(np.unique(result.vertex_id[result.mask])) == {0, 1, 2}
 
 
 @pytest.mark.heavy

@@ -20,7 +20,7 @@ from numba import njit
 from scipy.spatial.transform import Rotation
 
 from .skeleton import HINGE, ROOT_ROTATION, TRANSLATION, PoseSpace, Skeleton
-from .skinning import _bone_point
+from .skinning import _bone_point, skin_vertex
 
 
 @njit(cache=True)
@@ -158,6 +158,19 @@ def _padded(rows: list[np.ndarray]) -> np.ndarray:
     return out
 
 
+@njit(cache=True, nogil=True)
+def _posed_points(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones, weights):
+    """``fk_kernel`` then linear blend skinning of every point: (n, 3), in one call."""
+    n_bones, d = parents.shape[0], q.shape[0]
+    rot, trans = np.empty((n_bones, 3, 3)), np.empty((n_bones, 3))
+    w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
+    fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
+    out = np.empty((local.shape[0], 3))
+    for i in range(local.shape[0]):
+        skin_vertex(local, bones, weights, rot, trans, i, out)
+    return out
+
+
 class KinematicChain:
     """One skeleton driven by one pose space; cheap to call every tracking iteration."""
 
@@ -194,6 +207,13 @@ class KinematicChain:
         fk_kernel(q, self._parents, self._rest_rot, self._rest_off, self._kinds, self._axes,
                    self._bone_dofs, rot, trans, w_axes, w_orig)
         return rot, trans, w_axes, w_orig
+
+    def posed_points(self, q: np.ndarray, local: np.ndarray, bones: np.ndarray,
+                     weights: np.ndarray) -> np.ndarray:
+        """Skinned points (k, 3) at pose q: ``solve`` and ``skinning.skin`` in one numba call
+        (what posing a mesh every frame costs). local (k, m, 3), bones (k, m) int64 and weights
+        (k, m) float as ``skinning.skin`` takes them, C-contiguous."""
+        return _posed_points(self.space.check(q), *self.kernel_arrays, local, bones, weights)
 
     def transforms(self, q: np.ndarray) -> np.ndarray:
         """World 4x4 transform of every bone for pose q: (n, 4, 4) float."""

@@ -18,7 +18,7 @@ from .kinematics import KinematicChain, keypoint_positions, to_homogeneous
 from .shape import PCABasis, bone_local_coordinates, check_scales, scaled_skeleton
 from .skeleton import (BONE_NAMES, BONE_PARENTS, JOINT_NAMES, JOINT_NAMES_33, KEYPOINT_BONES,
                        KEYPOINT_FRACTIONS, Skeleton, pose_space)
-from .skinning import skin, vertex_normals
+from .skinning import vertex_normals
 
 
 class SubjectHand:
@@ -60,8 +60,8 @@ class SubjectHand:
 
     def vertices(self, q: np.ndarray) -> np.ndarray:
         """Posed mesh vertices (n, 3), metres, by linear blend skinning (Eq. II.8)."""
-        rot, trans, _, _ = self._solve(q)
-        return skin(self.local, self.model.skin_bones, self.model.skin_weights, rot, trans)
+        q, chain = self._chain_for(q)
+        return chain.posed_points(q, self.local, self.model.skin_bones, self.model.skin_weights)
 
     def rest_vertices(self) -> np.ndarray:
         """Vertices at the rest pose q = 0 (palm frame = model frame): (n, 3)."""

@@ -13,7 +13,7 @@ import numpy as np
 import trimesh
 
 from hand_tracking.render.camera import DEFAULT_CAMERA, PinholeCamera
-from hand_tracking.render.rasterizer import render
+from hand_tracking.render.rasterizer import MeshRasterizer
 from hand_tracking.render.reference import raycast_render
 
 #: Fingers of the stand-in hand: (base x, base y, direction angle from -y in deg, length), metres.
@@ -73,12 +73,13 @@ def _hand_model_workload(distance_m: float, model_path: Path | None) -> _Workloa
     subject = model.subject()
     rng = np.random.default_rng(0)
     hinge = np.isfinite(POSE_27.lower) & np.isfinite(POSE_27.upper)
-    poses = np.zeros((_POSES, POSE_27.size))  # the root stays put; the mesh is shifted below
+    poses = np.zeros((_POSES, POSE_27.size))  # the palm faces the camera
     poses[:, hinge] = rng.uniform(POSE_27.lower[hinge], POSE_27.upper[hinge], (_POSES, hinge.sum()))
-    shift = np.array([0.0, 0.0, distance_m]) - subject.vertices(poses[0]).mean(axis=0)
+    # the root translation puts the first pose's centroid on the optical axis at distance_m
+    poses[:, :3] = np.array([0.0, 0.0, distance_m]) - subject.vertices(poses[0]).mean(axis=0)
 
     def skin(frame: int) -> np.ndarray:
-        return subject.vertices(poses[frame % len(poses)]) + shift
+        return subject.vertices(poses[frame % len(poses)])
 
     return _Workload(
         description="hand_tracking.model mesh: linear blend skinning (new pose each frame) + render",
@@ -129,7 +130,8 @@ def run_render_benchmark(
         raise ValueError(f"repeats must be >= 1, got {repeats} and {baseline_repeats}")
     workload = _hand_model_workload(distance_m, model_path) or _proxy_workload(distance_m)
     faces, vertices = workload.faces, workload.rest_vertices
-    first = render(camera, vertices, faces)  # warm-up: numba compile or cache load
+    rasterizer = MeshRasterizer(camera, faces, len(vertices))  # the faces are checked once
+    first = rasterizer.render(vertices)  # warm-up: numba compile or cache load
     result = {
         "workload": workload.description,
         "camera": f"{camera.width}x{camera.height}, fx={camera.fx:.1f}, fy={camera.fy:.1f}",
@@ -145,11 +147,11 @@ def run_render_benchmark(
     # the render alone sees the same posed meshes as skinning + render, skinned beforehand
     posed = [vertices] if workload.skin is None else [workload.skin(k) for k in range(_POSES)]
     result["render_ms"] = _timings_ms(
-        lambda frame: render(camera, posed[frame % len(posed)], faces), repeats)
+        lambda frame: rasterizer.render(posed[frame % len(posed)]), repeats)
     if workload.skin is not None:
         skin = workload.skin
         result["skin_and_render_ms"] = _timings_ms(
-            lambda frame: render(camera, skin(frame), faces), repeats
+            lambda frame: rasterizer.render(skin(frame)), repeats
         )
     result["baseline_ms"] = _timings_ms(
         lambda _: raycast_render(camera, vertices, faces), baseline_repeats

@@ -39,8 +39,8 @@ class RenderResult:
 
     depth_mm : float32 z in millimetres, 0 where no triangle covers the pixel.
     triangle_id : int32 index of the face seen at the pixel, -1 where empty.
-    vertex_id : int32 index of the seen face's vertex nearest (in 3D) to the pixel's surface
-        point, -1 where empty.
+    vertex_id : int32 index of the seen face's corner with the largest barycentric weight at the
+        pixel's surface point (the corner whose third of the face it lies in), -1 where empty.
     """
 
     depth_mm: np.ndarray
@@ -53,19 +53,56 @@ class RenderResult:
         return self.triangle_id >= 0
 
 
+class MeshRasterizer:
+    """Renders one mesh topology (faces) with one camera, frame after frame.
+
+    The faces are checked and converted once, so rendering a new pose costs only the vertex
+    check and the numba kernel (what a tracker or a synthetic camera does every frame).
+    ``render(vertices)`` gives depth, triangle-id and vertex-id buffers; ``render_depth`` only
+    the depth. Vertices: (n_vertices, 3) float, optical frame, metres; faces: (m, 3) int.
+    """
+
+    def __init__(self, camera: PinholeCamera, faces: np.ndarray, n_vertices: int,
+                 near_m: float = DEFAULT_NEAR_M) -> None:
+        if not near_m > 0:
+            raise ValueError(f"near plane must be positive, got {near_m}")
+        self.camera = camera
+        self.near_m = float(near_m)
+        self.faces = validated_faces(faces, n_vertices)
+        self.n_vertices = n_vertices
+        self._intrinsics = (camera.fx, camera.fy, camera.cx, camera.cy, camera.width,
+                            camera.height, self.near_m)
+
+    def render(self, vertices: np.ndarray) -> RenderResult:
+        """Depth (mm), triangle-id and vertex-id buffers of the mesh at these vertices."""
+        depth, tri, vid = self._render(vertices, True)
+        return RenderResult(depth_mm=depth, triangle_id=tri, vertex_id=vid)
+
+    def render_depth(self, vertices: np.ndarray) -> np.ndarray:
+        """Only the depth image: ``(h, w)`` float32 millimetres, 0 where empty."""
+        return self._render(vertices, False)[0]
+
+    def _render(self, vertices: np.ndarray, with_vertex_ids: bool):
+        vertices = validated_vertices(vertices, self.n_vertices, check_finite=False)
+        depth, tri, vid, finite = _render(vertices, self.faces, *self._intrinsics,
+                                          with_vertex_ids)
+        if not finite:
+            raise ValueError("vertices must be finite")
+        return depth, tri, vid
+
+
 def render(
     camera: PinholeCamera,
     vertices: np.ndarray,
     faces: np.ndarray,
     near_m: float = DEFAULT_NEAR_M,
 ) -> RenderResult:
-    """Render a mesh: depth (mm), triangle-id and nearest-vertex-id buffers.
+    """Render a mesh once: depth (mm), triangle-id and vertex-id buffers (see ``RenderResult``;
+    ``MeshRasterizer`` renders many poses of one mesh without re-checking its faces).
 
     vertices : (n, 3) float, optical frame, metres. faces : (m, 3) int, indices into vertices.
     """
-    vertices, faces = _validated_mesh(vertices, faces, near_m)
-    depth, tri, vid = _render(vertices, faces, *_intrinsics(camera), float(near_m), True)
-    return RenderResult(depth_mm=depth, triangle_id=tri, vertex_id=vid)
+    return MeshRasterizer(camera, faces, _count(vertices), near_m).render(vertices)
 
 
 def render_depth(
@@ -75,8 +112,7 @@ def render_depth(
     near_m: float = DEFAULT_NEAR_M,
 ) -> np.ndarray:
     """Only the depth image: ``(h, w)`` float32 millimetres, 0 where empty (see ``render``)."""
-    vertices, faces = _validated_mesh(vertices, faces, near_m)
-    return _render(vertices, faces, *_intrinsics(camera), float(near_m), False)[0]
+    return MeshRasterizer(camera, faces, _count(vertices), near_m).render_depth(vertices)
 
 
 def visible_vertices(
@@ -107,33 +143,41 @@ def depth_to_uint16(depth_mm: np.ndarray) -> np.ndarray:
     return rounded.astype(np.uint16)
 
 
-def _validated_mesh(
-    vertices: np.ndarray, faces: np.ndarray, near_m: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """C-contiguous float64 (n, 3) vertices and int64 (m, 3) faces, or ValueError (also for a
-    non-positive near plane)."""
-    if not near_m > 0:
-        raise ValueError(f"near plane must be positive, got {near_m}")
+def _count(vertices: np.ndarray) -> int:
+    """How many rows ``vertices`` has (0 for a scalar: the shape check then names it)."""
+    shape = np.shape(vertices)
+    return shape[0] if shape else 0
+
+
+def validated_vertices(vertices: np.ndarray, n_vertices: int,
+                       check_finite: bool = True) -> np.ndarray:
+    """C-contiguous float64 (n_vertices, 3) vertices, or ValueError. (The rasteriser checks
+    finiteness in its kernel, for free.)"""
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
     if vertices.ndim != 2 or vertices.shape[1] != 3:
         raise ValueError(f"vertices must have shape (n, 3), got {vertices.shape}")
-    if not np.isfinite(vertices).all():
+    if len(vertices) != n_vertices:
+        raise ValueError(f"the mesh has {n_vertices} vertices, got {len(vertices)}")
+    if check_finite and not np.isfinite(vertices).all():
         raise ValueError("vertices must be finite")
+    return vertices
+
+
+def validated_faces(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """C-contiguous int64 (m, 3) faces indexing ``n_vertices`` vertices, our own read-only copy,
+    or ValueError."""
     faces = np.asarray(faces)
     if faces.ndim != 2 or faces.shape[1] != 3:
         raise ValueError(f"faces must have shape (m, 3), got {faces.shape}")
     if faces.size and not np.issubdtype(faces.dtype, np.integer):
         raise ValueError(f"faces must be integer indices, got dtype {faces.dtype}")
-    faces = np.ascontiguousarray(faces, dtype=np.int64)
-    if faces.size and (faces.min() < 0 or faces.max() >= len(vertices)):
+    faces = np.array(faces, dtype=np.int64, order="C")
+    if faces.size and (faces.min() < 0 or faces.max() >= n_vertices):
         raise ValueError(
-            f"face indices must be in [0, {len(vertices)}), got [{faces.min()}, {faces.max()}]"
+            f"face indices must be in [0, {n_vertices}), got [{faces.min()}, {faces.max()}]"
         )
-    return vertices, faces
-
-
-def _intrinsics(camera: PinholeCamera) -> tuple[float, float, float, float, int, int]:
-    return (camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
+    faces.flags.writeable = False
+    return faces
 
 
 @numba.njit(cache=True, inline="always")
@@ -155,47 +199,43 @@ def _edge_coefficients(i0, u0, v0, i1, u1, v1):
 @numba.njit(cache=True, inline="always")
 def _project(vertices, fx, fy, cx, cy, near):
     """(n, 4) rows (u, v, 1/z, usable): pixel coordinates and inverse depth of each vertex;
-    usable is 0.0 for a vertex nearer than ``near``."""
+    usable is 0.0 for a vertex nearer than ``near``. And whether every coordinate is finite."""
     n = vertices.shape[0]
     projected = np.zeros((n, 4))
+    finite = True
     for k in range(n):
         z = vertices[k, 2]
+        finite &= np.isfinite(vertices[k, 0]) & np.isfinite(vertices[k, 1]) & np.isfinite(z)
         if z >= near:
             inv_z = 1.0 / z
             projected[k, 0] = fx * vertices[k, 0] * inv_z + cx
             projected[k, 1] = fy * vertices[k, 1] * inv_z + cy
             projected[k, 2] = inv_z
             projected[k, 3] = 1.0
-    return projected
+    return projected, finite
 
 
 @numba.njit(cache=True, inline="always")
-def _nearest_corner(vertices, face, ray_x, ray_y, inv_z):
-    """Which vertex of ``face`` (3,) is nearest to the pixel's surface point ``ray / inv_z``,
-    ray = (ray_x, ray_y, 1): compares ``|ray - inv_z * vertex|^2`` = ``inv_z^2 |point -
-    vertex|^2``, a distance without a division."""
-    best, best_distance = face[0], np.inf
-    for corner in range(3):
-        q = face[corner]
-        dx = ray_x - inv_z * vertices[q, 0]
-        dy = ray_y - inv_z * vertices[q, 1]
-        dz = 1.0 - inv_z * vertices[q, 2]
-        distance = dx * dx + dy * dy + dz * dz
-        if distance < best_distance:
-            best, best_distance = q, distance
-    return best
+def _heaviest_corner(a, b, c, weight_a, weight_b, weight_c):
+    """The corner with the largest (perspective-correct, unnormalised) barycentric weight: the
+    vertex whose part of the triangle the pixel's surface point lies in."""
+    best = a if weight_a >= weight_b else b
+    best_weight = weight_a if weight_a >= weight_b else weight_b
+    return c if weight_c > best_weight else best
 
 
 @numba.njit(cache=True, fastmath=False, nogil=True)
 def _render(vertices, faces, fx, fy, cx, cy, width, height, near, with_vertex_ids):
-    """Depth (h, w) float32 mm (0 = empty), triangle ids and, if asked, nearest-vertex ids
-    (h, w) int32 (-1 = empty; all -1 when not asked)."""
-    projected = _project(vertices, fx, fy, cx, cy, near)
+    """Depth (h, w) float32 mm (0 = empty), triangle ids and, if asked, vertex ids
+    (h, w) int32 (-1 = empty; all -1 when not asked); and False (nothing drawn) when a vertex
+    coordinate is not finite."""
+    projected, finite = _project(vertices, fx, fy, cx, cy, near)
     inv_depth = np.zeros((height, width), dtype=np.float32)  # 1/z, m^-1: ample precision
+    depth = np.zeros((height, width), dtype=np.float32)
     tri = np.full((height, width), -1, dtype=np.int32)
     vid = np.full((height, width), -1, dtype=np.int32)
-    # Bounding box of the pixels written, so the depth pass below skips the empty image.
-    i_min, i_max, j_min, j_max = width, -1, height, -1
+    if not finite:
+        return depth, tri, vid, False
     for t in range(faces.shape[0]):
         a, b, c = faces[t, 0], faces[t, 1], faces[t, 2]
         ua, va = projected[a, 0], projected[a, 1]
@@ -232,24 +272,16 @@ def _render(vertices, faces, fx, fy, cx, cy, width, height, near, with_vertex_id
             e_ab = b_ab * j + c_ab
             row_inv_z = p_v * j + p_1
             for i in range(u_lo, u_hi + 1):
-                if a_bc * i + e_bc < 0.0 or a_ca * i + e_ca < 0.0 or a_ab * i + e_ab < 0.0:
+                w_a, w_b, w_c = a_bc * i + e_bc, a_ca * i + e_ca, a_ab * i + e_ab
+                if w_a < 0.0 or w_b < 0.0 or w_c < 0.0:
                     continue
                 inv_z = np.float32(p_u * i + row_inv_z)
                 if inv_z > inv_depth[j, i]:
+                    # Every buffer is written when the pixel is won (overdraw is rare on a
+                    # hand, so this beats a second pass over the image).
                     inv_depth[j, i] = inv_z
+                    depth[j, i] = np.float32(1000.0) / inv_z
                     tri[j, i] = t
-        i_min = min(i_min, u_lo)
-        i_max = max(i_max, u_hi)
-        j_min = min(j_min, v_lo)
-        j_max = max(j_max, v_hi)
-    depth = np.zeros((height, width), dtype=np.float32)
-    for j in range(j_min, j_max + 1):
-        ray_y = (j - cy) / fy
-        for i in range(i_min, i_max + 1):
-            t = tri[j, i]
-            if t >= 0:
-                depth[j, i] = np.float32(1000.0) / inv_depth[j, i]
-                if with_vertex_ids:  # once per pixel, for the face that won it
-                    vid[j, i] = _nearest_corner(vertices, faces[t], (i - cx) / fx, ray_y,
-                                                inv_depth[j, i])
-    return depth, tri, vid
+                    if with_vertex_ids:
+                        vid[j, i] = _heaviest_corner(a, b, c, w_a * iza, w_b * izb, w_c * izc)
+    return depth, tri, vid, True

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 from trimesh.ray.ray_triangle import ray_triangle_id
+from trimesh.triangles import points_to_barycentric
 
 from hand_tracking.render.camera import PinholeCamera
-from hand_tracking.render.rasterizer import DEFAULT_NEAR_M, RenderResult, _validated_mesh
+from hand_tracking.render.rasterizer import (DEFAULT_NEAR_M, RenderResult, validated_faces,
+                                             validated_vertices)
 
 
 class _BoundsIndex:
@@ -35,7 +37,10 @@ def raycast_render(
     near_m: float = DEFAULT_NEAR_M,
 ) -> RenderResult:
     """``rasterizer.render`` by ray casting (same arguments and result; seconds, not ms)."""
-    vertices, faces = _validated_mesh(vertices, faces, near_m)
+    if not near_m > 0:
+        raise ValueError(f"near plane must be positive, got {near_m}")
+    vertices = validated_vertices(vertices, np.shape(vertices)[0] if np.ndim(vertices) else 0)
+    faces = validated_faces(faces, len(vertices))
     triangles = vertices[faces]
     normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
     keep = (np.einsum("ij,ij->i", normals, triangles[:, 0]) < 0) & (
@@ -61,8 +66,8 @@ def raycast_render(
     depth[r, c] = location[:, 2] * 1e3
     tri[r, c] = face_ids
     corners = faces[face_ids]
-    distances = np.linalg.norm(vertices[corners] - location[:, None, :], axis=2)
-    vid[r, c] = corners[np.arange(len(corners)), distances.argmin(axis=1)]
+    weights = points_to_barycentric(triangles[face_ids], location)
+    vid[r, c] = corners[np.arange(len(corners)), weights.argmax(axis=1)]
     return RenderResult(depth_mm=depth, triangle_id=tri, vertex_id=vid)
 
 

@@ -16,7 +16,7 @@ import numpy as np
 from hand_tracking.model.model import HandModel
 from hand_tracking.render.camera import DEFAULT_CAMERA, SENZ3D_FRAME_RATE_HZ, PinholeCamera
 from hand_tracking.render.noise import add_tof_noise
-from hand_tracking.render.rasterizer import render
+from hand_tracking.render.rasterizer import MeshRasterizer
 from hand_tracking.render.scene import compose_depth, default_scene
 from hand_tracking.synth.sequences import make_sequence
 
@@ -57,6 +57,7 @@ class SyntheticDepthCamera:
         self.alpha, self.beta = self.model.sample_shape(
             np.random.default_rng([self.subject_seed, 0x5EED]), clip_sigma=SUBJECT_CLIP_SIGMA)
         self.hand = self.model.subject(self.alpha, self.beta)
+        self._rasterizer = MeshRasterizer(self.camera, self.model.faces, self.model.n_vertices)
         self.background_mm = (default_scene().depth_mm(self.camera) if background
                               else np.zeros(self.camera.shape, np.float32))
 
@@ -72,7 +73,7 @@ class SyntheticDepthCamera:
         if not 0 <= index < len(self):
             raise IndexError(f"frame {index} is outside the take (0..{len(self) - 1})")
         pose = self.sequence.poses[index]
-        hand = render(self.camera, self.hand.vertices(pose), self.model.faces)
+        hand = self._rasterizer.render(self.hand.vertices(pose))
         clean, layer = compose_depth([hand.depth_mm, self.background_mm], self.camera.shape)
         depth = add_tof_noise(clean, self.camera, np.random.default_rng([self.subject_seed, index]),
                               level=self.noise)

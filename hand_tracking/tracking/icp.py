@@ -44,7 +44,7 @@ import numpy as np
 from hand_tracking.model.model import SubjectHand
 from hand_tracking.model.skeleton import POSE_27
 from hand_tracking.render.camera import PinholeCamera
-from hand_tracking.render.rasterizer import render_depth
+from hand_tracking.render.rasterizer import MeshRasterizer
 from hand_tracking.tracking import kernels
 from hand_tracking.tracking.segmentation import Segmentation
 
@@ -167,6 +167,7 @@ class ArticulatedICP:
         self._hand_faces = np.ascontiguousarray(self._model_faces[touching])
         self._hand_posed = np.union1d(self.vertex_ids, self._hand_faces.ravel()).astype(np.int64)
         self._face_vertices = np.unique(self.faces).astype(np.int64)  # what E_d renders
+        self._rasterizer = MeshRasterizer(camera, self.faces, subject.model.n_vertices)
         self._limits = (np.ascontiguousarray(POSE_27.lower, dtype=float),
                         np.ascontiguousarray(POSE_27.upper, dtype=float))
 
@@ -298,7 +299,7 @@ class ArticulatedICP:
     def depth_error(self, q: np.ndarray, observation: Segmentation) -> float:
         """E_d of Eq. II.19 (mm): the rendered hand against the observed frame."""
         vertices = kernels.skin_vertices(POSE_27.check(q), *self._model_args[:-1], self._face_vertices)
-        rendered = render_depth(self.camera, vertices, self.faces)
+        rendered = self._rasterizer.render_depth(vertices)
         return float(kernels.depth_error(rendered, observation.depth_mm, observation.mask,
                                          float(self.config.depth_clamp_mm))[0])
 
