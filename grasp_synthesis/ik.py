@@ -6,7 +6,11 @@ skin vertex nearest the object at each iteration (a pad touches where it is clos
 fixed vertex would fight the pad's tilt), its residual the signed distance minus
 :data:`CONTACT_TARGET`. Every other hand vertex closer than :data:`CLEARANCE` to the object or
 the table is pushed back out (one-sided residuals, weighted higher, so the fix never buys
-contact with penetration), and a weak prior keeps the pose near the optimiser's.
+contact with penetration), and a weak prior keeps the pose near the optimiser's. A step is
+limited per DoF: a DoF whose step exceeds its limit gets extra damping (in proportion to the
+excess and its curvature) and the step is solved again, so the DoFs that can move still take
+their coupled full step (scaling the whole step by its largest component let one loosely held
+DoF, e.g. a thumb the grip leaves free, stall every other: 5-10x shorter steps).
 Distances are read from the signed distance grid; ``exact`` (a callable giving exact signed
 distances of points) polishes the last iterations on the active vertices.
 """
@@ -23,6 +27,8 @@ CONTACT_TARGET, CLEARANCE = 3e-4, 3e-4
 _W_CONTACT, _W_CLEAR, _W_PRIOR, _DAMPING = 1.0, 10.0, 1e-4, 2e-4
 #: largest change per iteration: palm position (m), any angle (rad); keeps the linearisation valid
 _MAX_STEP_T, _MAX_STEP_R = 0.003, 0.06
+#: re-solves with the over-limit DoFs damped, before the whole step is scaled to the limits
+_DAMPING_PASSES = 3
 _ACTIVE_BAND = 0.004  # vertices within this distance are checked by the exact polish (m)
 
 
@@ -32,7 +38,7 @@ def nearest_in_groups(distance: np.ndarray, groups: list[np.ndarray]) -> np.ndar
 
 
 def refine_grasp(hand: HandGeometry, q0: np.ndarray, groups: list[np.ndarray], field,
-                 exact: Callable[[np.ndarray], np.ndarray] | None = None, iterations: int = 14,
+                 exact: Callable[[np.ndarray], np.ndarray] | None = None, iterations: int = 24,
                  exact_iterations: int = 3) -> np.ndarray:
     """The grasp pose (33,) in the object frame after refinement (q0 in the object frame).
 
@@ -40,6 +46,7 @@ def refine_grasp(hand: HandGeometry, q0: np.ndarray, groups: list[np.ndarray], f
     """
     q = np.array(q0, dtype=float)
     subject = hand.model.subject(None, None)
+    limits = np.r_[np.full(3, _MAX_STEP_T), np.full(len(q) - 3, _MAX_STEP_R)]
     for it in range(iterations + exact_iterations):
         vertices = subject.vertices(q)
         values = field.with_gradient(vertices)
@@ -65,7 +72,13 @@ def refine_grasp(hand: HandGeometry, q0: np.ndarray, groups: list[np.ndarray], f
         # einsum, not BLAS: threaded BLAS on a 33 x 33 product only waits for busy cores
         lhs = np.einsum("ki,kj->ij", rows, rows) + (_W_PRIOR + _DAMPING) * np.eye(len(q))
         rhs = -np.einsum("ki,k->i", rows, residual) - _W_PRIOR * (q - q0)
-        step = np.linalg.solve(lhs, rhs)
-        scale = max(1.0, np.abs(step[:3]).max() / _MAX_STEP_T, np.abs(step[3:]).max() / _MAX_STEP_R)
-        q = np.clip(q + step / scale, hand.lower, hand.upper)
+        damping = np.zeros(len(q))
+        for _ in range(_DAMPING_PASSES):
+            step = np.linalg.solve(lhs + np.diag(damping), rhs)
+            over = np.abs(step) / limits
+            if over.max() <= 1.0:
+                break
+            damping += np.where(over > 1.0, over * np.maximum(np.diag(lhs), 1e-6), 0.0)
+        step /= max(1.0, (np.abs(step) / limits).max())
+        q = np.clip(q + step, hand.lower, hand.upper)
     return q

@@ -8,9 +8,12 @@ import numpy as np
 import pytest
 
 from grasp_synthesis.grips import GRIPS
+from grasp_synthesis.hand import palm_transform, with_palm
+from grasp_synthesis.ik import refine_grasp
 from grasp_synthesis.objects import parse_object_spec
 from grasp_synthesis.plan import GraspSynthesisError
-from grasp_synthesis.synthesis import default_synthesizer, synthesize
+from grasp_synthesis.sdf import exact_signed_distance
+from grasp_synthesis.synthesis import _yaw_frame, default_synthesizer, synthesize
 from hand_tracking.model import BONE_NAMES
 from handgrasp.cli import main
 
@@ -120,8 +123,26 @@ def test_whole_finger_grips_may_touch_with_any_phalanx_on_the_palm_side() -> Non
     assert {BONE_NAMES[b] for b in hand.dominant[thumb]} == {"thumb_distal"}
 
 
-def test_power_grasp_of_the_small_cube_touches_with_palm_and_every_finger() -> None:
-    plan = synthesize(parse_object_spec("cube:0.05"), "power")
+def test_power_grasp_of_the_pyramid_touches_with_palm_and_every_finger() -> None:
+    plan = synthesize(parse_object_spec("pyramid:0.08:0.07"), "power")
     assert plan.lp_feasible and plan.max_penetration_mm <= 1.0 and plan.max_contact_distance_mm <= 2.0
     fingers = [c.bone.split("_")[0] for c in plan.contacts]
     assert fingers[1:] == ["thumb", "index", "middle", "ring", "pinky"]
+
+
+def test_ik_clears_a_deep_hook_without_a_free_thumb_stalling_it() -> None:
+    """The hook's best particle on the 90 mm cube starts ~7 mm inside it; the thumb, which the
+    hook leaves free, once throttled every step (it stayed 5-8 mm inside after 14-30 steps)."""
+    synth = default_synthesizer()
+    obj = parse_object_spec("cube:0.09")
+    field, _ = synth.field(obj)
+    best = synth.close(obj, "hook", seed=0, refine=False, candidates=1)
+    grasp = synth.models["hook"].final_poses(best.alpha[None], np.array([1.0]))[0, 0]
+    q0 = with_palm(grasp, _yaw_frame(obj, best.yaw) @ palm_transform(grasp))
+    start = exact_signed_distance(obj.mesh, synth.hand.vertices(q0)).min()
+    q = refine_grasp(synth.hand, q0, synth.contact_groups("hook"), field, exact_iterations=0)
+    vertices = synth.hand.vertices(q)
+    signed = exact_signed_distance(obj.mesh, vertices)
+    assert start < -0.005
+    assert min(signed.min(), vertices[:, 2].min()) > -0.001
+    assert all(signed[g].min() < 0.001 for g in synth.contact_groups("hook"))
