@@ -30,29 +30,31 @@ class Feasibility(NamedTuple):
 
 
 def _tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    helper = np.array([1.0, 0, 0]) if abs(n[0]) < 0.9 else np.array([0, 1.0, 0])
+    """Two unit tangents (k, 3) orthogonal to the unit normals n (k, 3) and to each other."""
+    helper = np.where(np.abs(n[:, :1]) < 0.9, np.array([1.0, 0, 0]), np.array([0, 1.0, 0]))
     t1 = np.cross(n, helper)
-    t1 /= np.linalg.norm(t1)
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
     return t1, np.cross(n, t1)
 
 
 def _wrench_columns(points: np.ndarray, normals: np.ndarray, center_of_mass: np.ndarray,
                     friction: float) -> tuple[np.ndarray, np.ndarray]:
     """The wrench (6, n_vars) of every pyramid edge at every patch point, and each variable's
-    contact (n_vars,)."""
-    columns, owners = [], []
-    for c in range(len(points)):
-        n = normals[c] / np.linalg.norm(normals[c])
-        t1, t2 = _tangents(n)
-        edges = [-n + friction * (np.cos(a) * t1 + np.sin(a) * t2)
-                 for a in np.arange(PYRAMID_EDGES) * 2 * np.pi / PYRAMID_EDGES]
-        for a in np.arange(PATCH_POINTS) * 2 * np.pi / PATCH_POINTS + np.pi / PATCH_POINTS:
-            p = points[c] + PATCH_RADIUS * (np.cos(a) * t1 + np.sin(a) * t2)
-            r = p - center_of_mass
-            for e in edges:
-                columns.append(np.concatenate([e, np.cross(r, e)]))
-                owners.append(c)
-    return np.array(columns).T, np.array(owners)
+    contact (n_vars,); variables ordered by contact, patch point, edge (one array expression:
+    the per-edge loop cost 6 ms a test)."""
+    n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    t1, t2 = _tangents(n)
+    edge_angles = np.arange(PYRAMID_EDGES) * 2 * np.pi / PYRAMID_EDGES
+    point_angles = np.arange(PATCH_POINTS) * 2 * np.pi / PATCH_POINTS + np.pi / PATCH_POINTS
+    edges = (-n[:, None] + friction * (np.cos(edge_angles)[None, :, None] * t1[:, None]
+                                       + np.sin(edge_angles)[None, :, None] * t2[:, None]))
+    patch = points[:, None] + PATCH_RADIUS * (np.cos(point_angles)[None, :, None] * t1[:, None]
+                                              + np.sin(point_angles)[None, :, None] * t2[:, None])
+    r = (patch - center_of_mass)[:, :, None]                       # (k, points, 1, 3)
+    force = np.broadcast_to(edges[:, None], r.shape[:2] + edges.shape[1:])  # (k, points, edges, 3)
+    columns = np.concatenate([force, np.cross(r, force)], axis=-1).reshape(-1, 6)
+    owners = np.repeat(np.arange(len(points)), PATCH_POINTS * PYRAMID_EDGES)
+    return columns.T, owners
 
 
 def feasibility(points: np.ndarray, normals: np.ndarray, center_of_mass: np.ndarray,

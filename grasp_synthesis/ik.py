@@ -11,8 +11,9 @@ limited per DoF: a DoF whose step exceeds its limit gets extra damping (in propo
 excess and its curvature) and the step is solved again, so the DoFs that can move still take
 their coupled full step (scaling the whole step by its largest component let one loosely held
 DoF, e.g. a thumb the grip leaves free, stall every other: 5-10x shorter steps).
-Distances are read from the signed distance grid; ``exact`` (a callable giving exact signed
-distances of points) polishes the last iterations on the active vertices.
+Distances are read from the signed distance grid (its iterations stop early once every contact
+is on target and nothing is blocked); ``exact`` (a callable giving exact signed distances of
+points) polishes the last iterations on the active vertices.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ _MAX_STEP_T, _MAX_STEP_R = 0.003, 0.06
 #: re-solves with the over-limit DoFs damped, before the whole step is scaled to the limits
 _DAMPING_PASSES = 3
 _ACTIVE_BAND = 0.004  # vertices within this distance are checked by the exact polish (m)
+#: every contact this close to its target and nothing blocked: the grid iterations stop (m)
+_CONVERGED = 2e-4
 
 
 def nearest_in_groups(distance: np.ndarray, groups: list[np.ndarray]) -> np.ndarray:
@@ -47,7 +50,8 @@ def refine_grasp(hand: HandGeometry, q0: np.ndarray, groups: list[np.ndarray], f
     q = np.array(q0, dtype=float)
     subject = hand.model.subject(None, None)
     limits = np.r_[np.full(3, _MAX_STEP_T), np.full(len(q) - 3, _MAX_STEP_R)]
-    for it in range(iterations + exact_iterations):
+    it = 0
+    while it < iterations + exact_iterations:
         vertices = subject.vertices(q)
         values = field.with_gradient(vertices)
         distance, gradient = values[:, 0].copy(), values[:, 1:]
@@ -62,6 +66,10 @@ def refine_grasp(hand: HandGeometry, q0: np.ndarray, groups: list[np.ndarray], f
         is_blocked = clear < CLEARANCE
         is_blocked[contact_ids] = False
         blocked = np.flatnonzero(is_blocked)
+        if it < iterations and not len(blocked) and \
+                np.abs(clear[contact_ids] - CONTACT_TARGET).max() < _CONVERGED:
+            it = iterations  # converged on the grid: on to the exact polish
+            continue
         ids = np.concatenate([contact_ids, blocked])
         residual = np.concatenate([_W_CONTACT * (clear[contact_ids] - CONTACT_TARGET),
                                    _W_CLEAR * (clear[blocked] - CLEARANCE)])
@@ -81,4 +89,5 @@ def refine_grasp(hand: HandGeometry, q0: np.ndarray, groups: list[np.ndarray], f
             damping += np.where(over > 1.0, over * np.maximum(np.diag(lhs), 1e-6), 0.0)
         step /= max(1.0, (np.abs(step) / limits).max())
         q = np.clip(q + step, hand.lower, hand.upper)
+        it += 1
     return q
