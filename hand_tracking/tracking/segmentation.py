@@ -155,27 +155,26 @@ def segment_hand(depth: np.ndarray, camera: PinholeCamera,
         raise ValueError(f"depth image must have shape {camera.shape}, got {np.shape(depth)}")
     depth_mm = valid_depth(depth, config)
     window = _Window.whole(depth_mm.shape) if hint is None else _region_of_interest(camera, config, hint)
-    labels, stats = _components(depth_mm, window, camera, config.continuity_mm)
+    labels, stats, (row0, col0) = _components(depth_mm, window, camera, config.continuity_mm)
     blob = _choose_blob(stats, config)
     if blob is None:
         return empty_segmentation(depth_mm)
     chosen = np.zeros(len(stats), bool)
     chosen[blob] = True
-    rows, cols = _pixels_of(labels, chosen, window.row0, window.col0)
-    silhouette = _silhouette(rows, cols, depth_mm.shape, config.silhouette_margin_px)
-    points = _backproject(camera, depth_mm, rows, cols)
+    blob_mask = np.zeros(depth_mm.shape, bool)
+    rows, cols, points = _blob_pixels(labels, chosen, int(stats[blob, 0].sum()), row0, col0,
+                                      depth_mm, camera.fx, camera.fy, camera.cx,
+                                      camera.cy, blob_mask)
+    silhouette = _silhouette(blob_mask, rows, cols, config.silhouette_margin_px)
     if hint is None:
         wrist, axis = _wrist_from_shape(points, rows, cols, camera, config.hand_length_m)
     else:
         wrist, axis = np.asarray(hint.position, float), np.asarray(hint.axis, float)
-    hand = (points - wrist) @ axis >= 0.0
-    if hand.sum() < config.min_pixels // 2:
-        return empty_segmentation(depth_mm)
-    rows, cols, points = rows[hand], cols[hand], points[hand]
     mask = np.zeros(depth_mm.shape, bool)
-    mask[rows, cols] = True
-    keep = np.arange(0, len(rows), max(1, -(-len(rows) // config.max_points)))
-    rows, cols, points = rows[keep], cols[keep], points[keep]
+    n_hand, rows, cols, points = _hand_side(rows, cols, points, wrist, axis,
+                                            int(config.max_points), mask)
+    if n_hand < config.min_pixels // 2:
+        return empty_segmentation(depth_mm)
     normals = depth_normals(camera, depth_mm, rows, cols, config.normal_step)
     if hint is None:  # a point on the cut: the mean of the hand points nearest to it
         near_cut = np.abs((points - wrist) @ axis) < 0.01
@@ -185,10 +184,10 @@ def segment_hand(depth: np.ndarray, camera: PinholeCamera,
                         wrist, axis, silhouette)
 
 
-def _silhouette(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int], margin: int) -> Silhouette:
-    """The blob's mask and, in its bounding box plus ``margin``, each pixel's nearest blob pixel."""
-    mask = np.zeros(shape, bool)
-    mask[rows, cols] = True
+def _silhouette(mask: np.ndarray, rows: np.ndarray, cols: np.ndarray, margin: int) -> Silhouette:
+    """The blob's mask (its pixels: rows, cols) and, in its bounding box plus ``margin``, each
+    pixel's nearest blob pixel."""
+    shape = mask.shape
     r0, c0 = max(rows.min() - margin, 0), max(cols.min() - margin, 0)
     r1, c1 = min(rows.max() + margin + 1, shape[0]), min(cols.max() + margin + 1, shape[1])
     nearest = np.empty((2, r1 - r0, c1 - c0), dtype=np.int32)
@@ -291,13 +290,6 @@ def _normals_kernel(depth, rows, cols, fx, fy, cx, cy, step, out):
         out[i, 0], out[i, 1], out[i, 2] = nx / norm, ny / norm, nz / norm
 
 
-def _backproject(camera: PinholeCamera, depth_mm: np.ndarray, rows: np.ndarray,
-                 cols: np.ndarray) -> np.ndarray:
-    z = depth_mm[rows, cols].astype(np.float64) * 1e-3
-    return np.stack([(cols - camera.cx) / camera.fx * z, (rows - camera.cy) / camera.fy * z, z],
-                    axis=1)
-
-
 class _Window(NamedTuple):
     """The pixels segmentation looks at: rows [row0, row1), columns [col0, col1), depths in
     [near_mm, far_mm], back-projecting within ``radius_m`` of ``centre`` and on the hand side
@@ -398,17 +390,14 @@ def _usable_kernel(depth, near, far, centre, radius, cut_point, cut_axis, fx, fy
     h, w = depth.shape
     r2 = radius * radius
     for r in range(h):
-        for c in range(w):
+        for c in range(w):  # branch-free, so that it vectorises
             z = depth[r, c]
-            if not (z > 0 and near <= z <= far):
-                out[r, c] = False
-                continue
             zm = z * 1e-3
             x, y = (c + col0 - cx) / fx * zm, (r + row0 - cy) / fy * zm
             dx, dy, dz = x - centre[0], y - centre[1], zm - centre[2]
-            out[r, c] = (dx * dx + dy * dy + dz * dz <= r2
-                         and (x - cut_point[0]) * cut_axis[0] + (y - cut_point[1]) * cut_axis[1]
-                         + (zm - cut_point[2]) * cut_axis[2] >= 0.0)
+            out[r, c] = ((z > 0) & (near <= z) & (z <= far) & (dx * dx + dy * dy + dz * dz <= r2)
+                         & ((x - cut_point[0]) * cut_axis[0] + (y - cut_point[1]) * cut_axis[1]
+                            + (zm - cut_point[2]) * cut_axis[2] >= 0.0))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -469,36 +458,73 @@ def _label_kernel(depth, usable, continuity, fx, fy, cx, cy, row0, col0, labels,
 
 
 def _components(depth_mm: np.ndarray, window: _Window, camera: PinholeCamera,
-                continuity_mm: float) -> tuple[np.ndarray, np.ndarray]:
-    """Depth-continuous components of the window: labels (window h, w) int64 (-1 = none) and
-    stats (n_labels, 10) (count, sums of x, y, z, then min/max of x, y, z; metres)."""
+                continuity_mm: float) -> tuple[np.ndarray, np.ndarray, tuple[int, int]]:
+    """Depth-continuous components of the window's usable pixels: labels (h, w) int64 (-1 =
+    none) over the usable pixels' bounding box, stats (n_labels, 10) (count, sums of x, y, z,
+    then min/max of x, y, z; metres) and the image row and column of the labels' first pixel."""
     depth = depth_mm[window.row0:window.row1, window.col0:window.col1]  # a view, not a copy
     usable = np.empty(depth.shape, dtype=np.bool_)
     _usable_kernel(depth, float(window.near_mm), float(window.far_mm),
                    np.asarray(window.centre, float), float(window.radius_m),
                    np.asarray(window.cut_point, float), np.asarray(window.cut_axis, float),
                    camera.fx, camera.fy, camera.cx, camera.cy, window.row0, window.col0, usable)
-    labels = np.empty(depth.shape, dtype=np.int64)
+    used_rows, used_cols = np.flatnonzero(usable.any(axis=1)), np.flatnonzero(usable.any(axis=0))
+    if len(used_rows) == 0:
+        return np.full((0, 0), -1, np.int64), np.empty((0, 10)), (window.row0, window.col0)
+    r0, r1, c0, c1 = used_rows[0], used_rows[-1] + 1, used_cols[0], used_cols[-1] + 1
+    row0, col0 = window.row0 + int(r0), window.col0 + int(c0)  # label only the usable box
+    labels = np.empty((r1 - r0, c1 - c0), dtype=np.int64)
     stats = np.empty((labels.size, 10))
-    n = _label_kernel(depth, usable, np.float32(continuity_mm), camera.fx, camera.fy, camera.cx,
-                      camera.cy, window.row0, window.col0, labels, stats)
-    return labels, stats[:n]
+    n = _label_kernel(depth[r0:r1, c0:c1], usable[r0:r1, c0:c1], np.float32(continuity_mm),
+                      camera.fx, camera.fy, camera.cx, camera.cy, row0, col0, labels, stats)
+    return labels, stats[:n], (row0, col0)
 
 
 @numba.njit(cache=True, nogil=True)
-def _pixels_of(labels, chosen, row0, col0):
-    """Image rows and columns (row-major order) of the pixels whose label is chosen."""
-    h, w = labels.shape
-    count = 0
-    for r in range(h):
-        for c in range(w):
-            if labels[r, c] >= 0 and chosen[labels[r, c]]:
-                count += 1
+def _blob_pixels(labels, chosen, count, row0, col0, depth, fx, fy, cx, cy, mask):
+    """The ``count`` pixels whose label is chosen, in row-major order: image rows and columns,
+    and back-projected points (n, 3) m; sets them in ``mask`` (the image's shape)."""
     rows, cols = np.empty(count, np.int64), np.empty(count, np.int64)
+    points = np.empty((count, 3))
+    h, w = labels.shape
     k = 0
     for r in range(h):
         for c in range(w):
-            if labels[r, c] >= 0 and chosen[labels[r, c]]:
-                rows[k], cols[k] = r + row0, c + col0
+            label = labels[r, c]
+            if label >= 0 and chosen[label]:
+                row, col = r + row0, c + col0
+                z = depth[row, col] * 1e-3
+                rows[k], cols[k] = row, col
+                points[k, 0], points[k, 1], points[k, 2] = (col - cx) / fx * z, (row - cy) / fy * z, z
+                mask[row, col] = True
                 k += 1
-    return rows, cols
+    return rows, cols, points
+
+
+@numba.njit(cache=True, nogil=True)
+def _hand_side(rows, cols, points, wrist, axis, max_points, mask):
+    """The pixels on the fingers' side of the wrist plane (``(p - wrist) . axis >= 0``): sets
+    them in ``mask`` and returns their number and, sub-sampled with the regular stride that
+    leaves at most ``max_points``, their rows, columns and points."""
+    n = rows.shape[0]
+    side = np.empty(n, np.bool_)
+    n_hand = 0
+    for k in range(n):
+        side[k] = ((points[k, 0] - wrist[0]) * axis[0] + (points[k, 1] - wrist[1]) * axis[1]
+                   + (points[k, 2] - wrist[2]) * axis[2]) >= 0.0
+        if side[k]:
+            mask[rows[k], cols[k]] = True
+            n_hand += 1
+    stride = max(1, -(-n_hand // max_points))
+    n_kept = -(-n_hand // stride)
+    kept_rows, kept_cols = np.empty(n_kept, np.int64), np.empty(n_kept, np.int64)
+    kept_points = np.empty((n_kept, 3))
+    seen = kept = 0
+    for k in range(n):
+        if side[k]:
+            if seen % stride == 0:
+                kept_rows[kept], kept_cols[kept] = rows[k], cols[k]
+                kept_points[kept] = points[k]
+                kept += 1
+            seen += 1
+    return n_hand, kept_rows, kept_cols, kept_points
