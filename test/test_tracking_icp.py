@@ -47,6 +47,26 @@ def test_window_correspondences_match_reference(scene):
                                np.linalg.norm(posed.vertices[expected[ok]] - seg.points[ok], axis=1))
 
 
+def test_silhouette_targets_are_the_facing_vertices_outside_the_silhouette(scene):
+    """Every camera-facing hand vertex projecting outside the observed silhouette, and no other,
+    is pulled to the silhouette pixel nearest to its projection."""
+    take, frame, seg = scene[1.0]
+    icp = ArticulatedICP(take.hand, take.camera, take.model.faces)
+    posed = icp.pose_model(_perturbed(frame.pose, 4))
+    pairs = icp.correspondences(posed, seg)
+    v = posed.vertices[icp.vertex_ids]
+    facing = np.einsum("ij,ij->i", posed.normals[icp.vertex_ids], v) < 0
+    col = np.floor(take.camera.fx * v[:, 0] / v[:, 2] + take.camera.cx + 0.5).astype(int)
+    row = np.floor(take.camera.fy * v[:, 1] / v[:, 2] + take.camera.cy + 0.5).astype(int)
+    inside_image = (row >= 0) & (row < take.camera.height) & (col >= 0) & (col < take.camera.width)
+    inside = np.zeros(len(v), bool)
+    inside[inside_image] = seg.silhouette.mask[row[inside_image], col[inside_image]]
+    expected = icp.vertex_ids[facing & ~inside]
+    assert len(expected) > 0 and (~facing & ~inside).any()  # back-facing ones outside exist
+    np.testing.assert_array_equal(np.sort(pairs.silhouette_ids), np.sort(expected))
+    np.testing.assert_array_equal(np.flatnonzero(pairs.silhouette_weight), np.sort(expected))
+
+
 def test_normal_equations_match_dense_reference(scene):
     take, frame, seg = scene[1.0]
     config = ICPConfig(point_to_plane=0.5, silhouette_weight=0.0, smoothness_weight=0.0)

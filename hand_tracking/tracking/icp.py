@@ -15,8 +15,8 @@ Energy (Eq. II.21): ``lambda1 E_data + lambda2 E_smoothness + lambda3 E_joint`` 
   step's result is also clamped to the limits (the data term, in mm^2 over thousands of
   points, can outweigh the soft term and bend a finger backwards: a curling finger seen end-on
   then settles hyperextended).
-* E_silhouette (an addition, weight ``silhouette_weight``; 0 turns it off): a model vertex that
-  projects outside the observed hand-and-forearm silhouette is pulled, at its depth, to the
+* E_silhouette (an addition, weight ``silhouette_weight``; 0 turns it off): a camera-facing
+  model vertex that projects outside the observed hand-and-forearm silhouette is pulled, at its depth, to the
   nearest silhouette pixel (x and y residuals, mm). The data-to-model term alone cannot curl a
   finger that the data shows folded: no observed point lies near the model's extended finger.
 
@@ -199,8 +199,9 @@ class ArticulatedICP:
         n_vertices = len(posed.vertices)
         sil, weight, target = observation.silhouette, np.zeros(n_vertices), np.zeros((n_vertices, 3))
         ids = (kernels.silhouette_targets(
-            posed.vertices, self.vertex_ids, cam.fx, cam.fy, cam.cx, cam.cy, cam.height, cam.width,
-            sil.mask, sil.nearest, sil.origin[0], sil.origin[1], weight, target)
+            posed.vertices, posed.normals, self.vertex_ids, cam.fx, cam.fy, cam.cx, cam.cy,
+            cam.height, cam.width, sil.mask, sil.nearest, sil.origin[0], sil.origin[1], weight,
+            target)
             if cfg.silhouette_weight > 0 else np.zeros(0, np.int64))
         return Correspondences(match, dist2, ids, weight, target)
 

@@ -213,10 +213,12 @@ def symmetrize(jtj):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def silhouette_targets(vertices, candidates, fx, fy, cx, cy, height, width, silhouette, nearest,
-                       row0, col0, weight_sum, point_sum):
-    """Targets of the 2D silhouette term: every candidate vertex that projects outside the
-    observed hand silhouette is pulled, at its own depth, to the nearest silhouette pixel.
+def silhouette_targets(vertices, normals, candidates, fx, fy, cx, cy, height, width, silhouette,
+                       nearest, row0, col0, weight_sum, point_sum):
+    """Targets of the 2D silhouette term: every camera-facing candidate vertex that projects
+    outside the observed hand silhouette is pulled, at its own depth, to the nearest silhouette
+    pixel. (The facing vertices of a closed mesh cover its whole projected silhouette, as the
+    others do: taking both would count every part of it twice at twice the cost.)
 
     nearest : (2, hb, wb) row and column of the silhouette pixel nearest to each pixel of the
     box starting at (row0, col0) (pixels outside the box use the box's nearest edge pixel).
@@ -230,7 +232,8 @@ def silhouette_targets(vertices, candidates, fx, fy, cx, cy, height, width, silh
         v = candidates[k]
         weight_sum[v] = 0.0
         z = vertices[v, 2]
-        if z <= 0.0:
+        if z <= 0.0 or (normals[v, 0] * vertices[v, 0] + normals[v, 1] * vertices[v, 1]
+                        + normals[v, 2] * z >= 0.0):
             continue
         c = int(np.floor(fx * vertices[v, 0] / z + cx + 0.5))
         r = int(np.floor(fy * vertices[v, 1] / z + cy + 0.5))
@@ -584,7 +587,7 @@ def iteration_system(q, q_ref, lower, upper, points, pixels, data_normals, verti
     n, d = vertices.shape[0], q.shape[0]
     sil_weight, sil_target = np.zeros(n), np.zeros((n, 3))
     if w_sil > 0.0:
-        silhouette_targets(vertices, candidates, fx, fy, cx, cy, height, width, sil_mask,
+        silhouette_targets(vertices, normals, candidates, fx, fy, cx, cy, height, width, sil_mask,
                            sil_nearest, sil_row0, sil_col0, sil_weight, sil_target)
     a, b = np.empty((d, d)), np.empty(d)
     gauss_newton_system(q, q_ref, lower, upper, match, points, vertices, normals, local, bones,
