@@ -79,9 +79,12 @@ class ContactForceQP:
         self._lam, self._l, self._w = slice(0, e), slice(e, e + slots), slice(e + slots, self._n)
         self._pattern()
         self._solver = osqp.OSQP()
+        # termination tested every 3 iterations, without OSQP 1.x's duality-gap test: 36 vs 45 us
+        # per warm solve over a recorded lift, net forces within 3 mN (README, Speed)
         self._solver.setup(self._P, np.zeros(self._n), self._A, self._lower, self._upper,
                            verbose=False, warm_starting=True, polishing=False, eps_abs=1e-4,
-                           eps_rel=1e-4, max_iter=400, adaptive_rho=True, check_termination=5)
+                           eps_rel=1e-4, max_iter=400, adaptive_rho=True, check_termination=3,
+                           check_dualgap=False)
         self._ext = self._solver._solver
         self._q = np.zeros(self._n)
         self._active = np.zeros(slots, bool)

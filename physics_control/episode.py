@@ -22,17 +22,16 @@ from .world import GRAVITY, SimWorld
 
 #: stages timed in every step, in loop order
 STAGES = ("state", "dynamics", "pd", "contacts", "qp", "jacobian", "step")
-#: multi-rate control: steps between evaluations of the hand's gravity torques h(q); the PD,
-#: the QP and J^T f (its joint frames by our forward kinematics) run every step
-MODEL_EVERY = 2
-#: steps between evaluations of the joint-space inertia M(q) (it only shapes stable PD's
-#: damping; 0.12 ms a call) and its factor
+#: multi-rate control: steps between evaluations of the joint-space inertia M(q) (it only
+#: shapes stable PD's damping) and its factor (0.014 + 0.01 ms); the rest runs every step
 MASS_MATRIX_EVERY = 8
 #: divergence limits: joint speed rad/s (or m/s), object speed m/s
 _MAX_JOINT_SPEED, _MAX_OBJECT_SPEED = 200.0, 20.0
 #: an object this far (m) from its reference has been dropped: the run stops there
 _DROPPED = 0.3
 
+#: steps between contact-force QPs (their forces are applied through J^T f until the next)
+QP_EVERY = 1
 #: the QP's friction coefficient as a fraction of the object's: a margin against slip
 FRICTION_MARGIN = 0.5
 #: the QP's least normal force of each contact patch, in object weights (0: the paper's QP)
@@ -92,11 +91,8 @@ class Episode:
 
     def __init__(self, reference: Reference, obj: GraspObject, mode: str = "full",
                  friction_margin: float = FRICTION_MARGIN, grip_floor: float = GRIP_FLOOR,
-                 table: dict[str, tuple[float, float]] = CONTROL_GAINS,
-                 model_every: int = MODEL_EVERY) -> None:
-        if model_every < 1:
-            raise ValueError(f"model_every must be >= 1, got {model_every}")
-        self.reference, self.model_every = reference, model_every
+                 table: dict[str, tuple[float, float]] = CONTROL_GAINS) -> None:
+        self.reference = reference
         self.world = SimWorld(obj, reference.mount, reference.object_pose[0], dt=reference.dt)
         self.world.reset_hand(reference.q[0])
         size = float(np.linalg.norm(obj.extents)) / 2
@@ -126,40 +122,35 @@ class Episode:
         reason = dropped = ""
         grasp = ctl.mode == "full"
         wall0, cpu0 = time.perf_counter(), time.thread_time()
-        qp_times, torques = [], []
+        qp_times: list[float] = []
+        torques: list[np.ndarray] = []
+        held = None
         i = 0
         for i in range(steps):
             t0 = clock()
             for event in events:
                 event(world, i)
             q, qd = world.hand_state()
+            frames = world.joint_frames(q)
             t1 = clock()
             if i % MASS_MATRIX_EVERY == 0:
-                ctl.set_mass_matrix(world.mass_matrix(q))
-            if i % self.model_every == 0:
-                gravity_tau = world.gravity_torques(q)
+                ctl.set_mass_matrix(world.mass_matrix(q, frames))
             t2 = clock()
             tau = ctl.active(q, qd, ref.q[i], ref.qd[i])
             if ctl.mode != "pd":
-                tau += gravity_tau
+                tau += world.gravity_torques(q, frames)
             t3 = t4 = t5 = clock()
             if grasp and i >= ref.grasp_start:
-                patches = world.contact_patches(planned=self.planned)
-                if patches.active.any():
-                    now = world.object_state_vector()
-                    t4 = clock()
-                    solution = ctl.contact_forces(
-                        patches.active, patches.points - now[:3], patches.normals,
-                        self.object_targets[i], now, world.object_mass, world.object_inertia,
-                        world.gravity)
-                    t5 = clock()
-                    qp_times.append(t5 - t4)
-                    qp_failures += not solution.solved
+                if (i - ref.grasp_start) % QP_EVERY == 0:
+                    held, t4, t5 = self._contact_forces(i, clock)
+                    if held is not None:
+                        qp_times.append(t5 - t4)
+                        qp_failures += not held[0].solved
+                if held is not None:
+                    solution, points, normals = held
                     # patches out of contact carry zero force and torsion
-                    tau += grasp_torques(solution.forces, solution.torsion, patches.points,
-                                         patches.normals, world.joint_frames(q), self.chain)
-                else:
-                    t4 = t5 = clock()
+                    tau += grasp_torques(solution.forces, solution.torsion, points, normals,
+                                         frames, self.chain)
             t6 = clock()
             world.step(tau)
             if keep_torques:
@@ -194,6 +185,21 @@ class Episode:
             wall_s=wall, cpu_s=cpu, simulated_s=done * ref.dt, diverged=reason, dropped=dropped,
             qp_failures=qp_failures,
             contact_force_n=np.array(forces), hand_q=np.array(hands))
+
+    def _contact_forces(self, i: int, clock: Callable[[], float]) -> tuple:
+        """((the QP's solution, the patches' points, normals) for step ``i``, or None when
+        nothing touches; the clock at the QP's start and end)."""
+        world = self.world
+        patches = world.contact_patches(planned=self.planned)
+        if not patches.active.any():
+            now = clock()
+            return None, now, now
+        state = world.object_state_vector()
+        start = clock()
+        solution = self.controller.contact_forces(
+            patches.active, patches.points - state[:3], patches.normals, self.object_targets[i],
+            state, world.object_mass, world.object_inertia, world.gravity)
+        return (solution, patches.points, patches.normals), start, clock()
 
     def close(self) -> None:
         self.world.close()

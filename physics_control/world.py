@@ -111,6 +111,13 @@ class SimWorld:
         self._parents = np.array([p.getJointInfo(self.hand, j, physicsClientId=c)[16]
                                   for j in self.joints])
         self._origins = _joint_origins(self.link_frames(), self._parents)
+        dynamics = [p.getDynamicsInfo(self.hand, j, physicsClientId=c) for j in self.joints]
+        #: each joint's child link: mass (33,), COM in its frame (33, 3), principal inertia
+        #: (33, 3) and its axes (33, 4 quaternion) in its frame, for h(q) and M(q)
+        self._link_masses = np.array([d[0] for d in dynamics])
+        self._link_coms = np.array([d[3] for d in dynamics])
+        self._link_inertia = np.array([d[2] for d in dynamics])
+        self._link_inertia_axes = np.array([d[4] for d in dynamics])
         self._slot = {int(link): k for k, link in enumerate(self.links)}
         self.body = self._load_object(obj)
         self.com_offset = self._com_offset()
@@ -209,15 +216,26 @@ class SimWorld:
         return (np.fromiter((s[0] for s in states), float, n),
                 np.fromiter((s[1] for s in states), float, n))
 
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """Joint-space inertia M(q) (33, 33)."""
-        return np.array(p.calculateMassMatrix(self.hand, q.tolist(), physicsClientId=self.client))
+    def mass_matrix(self, q: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray:
+        """Joint-space inertia M(q) (33, 33) from the joint frames (:meth:`joint_frames` of
+        ``q`` unless given) by the composite-rigid-body algorithm (numba; pybullet's
+        calculateMassMatrix gives the same at 20-40 times the cost)."""
+        frames = self.joint_frames(q) if frames is None else frames
+        out = np.zeros((len(self.joints), len(self.joints)))
+        _mass_matrix_kernel(frames, self._parents, self._link_masses, self._link_coms,
+                            self._link_inertia, self._link_inertia_axes, JOINT_AXES, PRISMATIC,
+                            out)
+        return out
 
-    def gravity_torques(self, q: np.ndarray) -> np.ndarray:
-        """h(q) (33,) under the current gravity: inverse dynamics at zero velocity and
-        acceleration."""
-        return np.array(p.calculateInverseDynamics(self.hand, q.tolist(), self._zeros,
-                                                   self._zeros, physicsClientId=self.client))
+    def gravity_torques(self, q: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray:
+        """h(q) (33,) under the current gravity (what inverse dynamics gives at zero velocity
+        and acceleration), from the joint frames (:meth:`joint_frames` of ``q`` unless given):
+        each joint carries the weight of the links it moves (numba, one pass up the tree)."""
+        frames = self.joint_frames(q) if frames is None else frames
+        out = np.empty(len(self.joints))
+        _gravity_kernel(frames, self._parents, self._link_masses, self._link_coms, JOINT_AXES,
+                        PRISMATIC, self.gravity, out)
+        return out
 
     def link_frames(self) -> np.ndarray:
         """(33, 7) world position and quaternion (x y z w) of every joint's child link frame
@@ -372,3 +390,105 @@ def _fk_kernel(q, origins, parents, axes, prismatic, out):
             rx, ry, rz, rw = _qmul(out[k, 3], out[k, 4], out[k, 5], out[k, 6], rx, ry, rz, rw)
         out[j, 0], out[j, 1], out[j, 2] = ox, oy, oz
         out[j, 3], out[j, 4], out[j, 5], out[j, 6] = rx, ry, rz, rw
+
+
+@njit(cache=True, nogil=True)
+def _gravity_kernel(frames, parents, masses, coms, axes, prismatic, gravity, out):
+    """h_j = -a_j . sum over the links l that joint j moves of (c_l - p_j) x m_l g (revolute),
+    -a_j . sum m_l g (prismatic); the subtree sums accumulate from the tips (children come
+    after their parents)."""
+    n = frames.shape[0]
+    mass = masses.copy()
+    moment = np.empty((n, 3))  # sum of m_l c_l over the subtree, world
+    for j in range(n):
+        cx, cy, cz = _qrotate(frames[j, 3], frames[j, 4], frames[j, 5], frames[j, 6],
+                              coms[j, 0], coms[j, 1], coms[j, 2])
+        moment[j, 0] = masses[j] * (frames[j, 0] + cx)
+        moment[j, 1] = masses[j] * (frames[j, 1] + cy)
+        moment[j, 2] = masses[j] * (frames[j, 2] + cz)
+    for j in range(n - 1, -1, -1):
+        k = parents[j]
+        if k >= 0:
+            mass[k] += mass[j]
+            for c in range(3):
+                moment[k, c] += moment[j, c]
+    gx, gy, gz = gravity[0], gravity[1], gravity[2]
+    for j in range(n):
+        ax, ay, az = _qrotate(frames[j, 3], frames[j, 4], frames[j, 5], frames[j, 6],
+                              axes[j, 0], axes[j, 1], axes[j, 2])
+        if prismatic[j]:
+            out[j] = -mass[j] * (ax * gx + ay * gy + az * gz)
+            continue
+        rx = moment[j, 0] - mass[j] * frames[j, 0]
+        ry = moment[j, 1] - mass[j] * frames[j, 1]
+        rz = moment[j, 2] - mass[j] * frames[j, 2]
+        out[j] = -(ax * (ry * gz - rz * gy) + ay * (rz * gx - rx * gz) + az * (rx * gy - ry * gx))
+
+
+@njit(cache=True, nogil=True)
+def _mass_matrix_kernel(frames, parents, masses, coms, inertia, inertia_axes, axes, prismatic,
+                        out):
+    """CRBA in world coordinates: every subtree's mass m, first moment h = sum m c and inertia
+    K about the world origin (sums from the tips); joint i's unit motion (omega, v0) moves its
+    subtree with momentum L = m v0 + omega x h, H = K omega + h x v0, and M_ji = omega_j . H +
+    v0_j . L for joint i and each joint j on its path to the root."""
+    n = frames.shape[0]
+    mass = masses.copy()
+    first = np.empty((n, 3))
+    origin_inertia = np.empty((n, 3, 3))
+    for j in range(n):
+        qx, qy, qz, qw = _qmul(frames[j, 3], frames[j, 4], frames[j, 5], frames[j, 6],
+                               inertia_axes[j, 0], inertia_axes[j, 1], inertia_axes[j, 2],
+                               inertia_axes[j, 3])
+        cx, cy, cz = _qrotate(frames[j, 3], frames[j, 4], frames[j, 5], frames[j, 6],
+                              coms[j, 0], coms[j, 1], coms[j, 2])
+        c = (frames[j, 0] + cx, frames[j, 1] + cy, frames[j, 2] + cz)
+        cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
+        for r in range(3):
+            first[j, r] = masses[j] * c[r]
+        for col in range(3):  # R diag(I) R^T, column by column, + m (|c|^2 E - c c^T)
+            e = [0.0, 0.0, 0.0]
+            e[col] = 1.0
+            bx, by, bz = _qrotate(qx, qy, qz, -qw, e[0], e[1], e[2])  # R^T e
+            bx, by, bz = bx * inertia[j, 0], by * inertia[j, 1], bz * inertia[j, 2]
+            wx, wy, wz = _qrotate(qx, qy, qz, qw, bx, by, bz)
+            w = (wx, wy, wz)
+            for r in range(3):
+                origin_inertia[j, r, col] = w[r] + masses[j] * ((cc if r == col else 0.0)
+                                                                - c[r] * c[col])
+    for j in range(n - 1, -1, -1):
+        k = parents[j]
+        if k >= 0:
+            mass[k] += mass[j]
+            for r in range(3):
+                first[k, r] += first[j, r]
+                for col in range(3):
+                    origin_inertia[k, r, col] += origin_inertia[j, r, col]
+    motion = np.zeros((n, 6))  # (omega, v0) of each joint's unit motion
+    for j in range(n):
+        ax, ay, az = _qrotate(frames[j, 3], frames[j, 4], frames[j, 5], frames[j, 6],
+                              axes[j, 0], axes[j, 1], axes[j, 2])
+        if prismatic[j]:
+            motion[j, 3], motion[j, 4], motion[j, 5] = ax, ay, az
+        else:
+            px, py, pz = frames[j, 0], frames[j, 1], frames[j, 2]
+            motion[j, 0], motion[j, 1], motion[j, 2] = ax, ay, az
+            motion[j, 3] = py * az - pz * ay
+            motion[j, 4] = pz * ax - px * az
+            motion[j, 5] = px * ay - py * ax
+    for i in range(n):
+        w0, w1, w2 = motion[i, 0], motion[i, 1], motion[i, 2]
+        v0, v1, v2 = motion[i, 3], motion[i, 4], motion[i, 5]
+        h0, h1, h2 = first[i, 0], first[i, 1], first[i, 2]
+        lin = (mass[i] * v0 + w1 * h2 - w2 * h1, mass[i] * v1 + w2 * h0 - w0 * h2,
+               mass[i] * v2 + w0 * h1 - w1 * h0)
+        ang = [h1 * v2 - h2 * v1, h2 * v0 - h0 * v2, h0 * v1 - h1 * v0]
+        for r in range(3):
+            ang[r] += (origin_inertia[i, r, 0] * w0 + origin_inertia[i, r, 1] * w1
+                       + origin_inertia[i, r, 2] * w2)
+        j = i
+        while j >= 0:
+            value = (motion[j, 0] * ang[0] + motion[j, 1] * ang[1] + motion[j, 2] * ang[2]
+                     + motion[j, 3] * lin[0] + motion[j, 4] * lin[1] + motion[j, 5] * lin[2])
+            out[i, j] = out[j, i] = value
+            j = parents[j]

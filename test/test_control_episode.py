@@ -119,3 +119,39 @@ def test_only_the_pads_have_torsional_friction(plan) -> None:
             assert (radius > 0) == bone.endswith("_distal")
     finally:
         world.close()
+
+
+def test_our_gravity_torques_match_inverse_dynamics(plan) -> None:
+    import pybullet as p
+
+    reference = build_reference(plan)
+    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
+    try:
+        rng = np.random.default_rng(4)
+        zeros = [0.0] * len(reference.q[0])
+        for gravity in ([0, 0, -9.81], [0, 9.81, 0]):
+            world.set_gravity(np.array(gravity, dtype=float))
+            q = reference.q[rng.integers(reference.steps)] + rng.normal(0, 0.3, len(zeros))
+            world.reset_hand(q)
+            theirs = np.array(p.calculateInverseDynamics(world.hand, q.tolist(), zeros, zeros,
+                                                         physicsClientId=world.client))
+            assert np.allclose(world.gravity_torques(q), theirs, rtol=1e-6, atol=1e-8)
+    finally:
+        world.close()
+
+
+def test_our_mass_matrix_matches_pybullets(plan) -> None:
+    import pybullet as p
+
+    reference = build_reference(plan)
+    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
+    try:
+        rng = np.random.default_rng(5)
+        for row in rng.integers(reference.steps, size=2):
+            q = reference.q[row] + rng.normal(0, 0.3, len(reference.q[row]))
+            world.reset_hand(q)
+            theirs = np.array(p.calculateMassMatrix(world.hand, q.tolist(),
+                                                    physicsClientId=world.client))
+            assert np.allclose(world.mass_matrix(q), theirs, rtol=1e-5, atol=1e-9)
+    finally:
+        world.close()

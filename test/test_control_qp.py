@@ -158,4 +158,4 @@ def test_a_patch_without_a_torsion_lever_carries_no_torsion() -> None:
     radii[2] = 0.0
     solution = ContactForceQP(SLOTS, MU, LENGTH, torsion_radius=radii, min_normal=0.5).solve(
         active, points, normals, target_f, target_t)
-    assert solution.solved and abs(solution.torsion[2]) < 1e-5
+    assert solution.solved and abs(solution.torsion[2]) < 1e-4
