@@ -45,7 +45,11 @@ MAX_PENETRATION_MM, MAX_CONTACT_MM = 1.0, 2.0
 MAX_GRASP_WIDTH = 0.14
 #: canonical fractions of the closing phase checked for collision (the last is the grasp)
 CLOSING_FRACTIONS = np.array([0.6, 0.85, 1.0])
-SWARM, GENERATIONS, CANDIDATES, AUTO_GRIPS = 32, 20, 6, 3
+SWARM, GENERATIONS, AUTO_GRIPS = 32, 20, 3
+#: particles of the last generation tested (IK, exact check, LP), best first: a requested
+#: grip's swarm tries 12 (10 grips x 14 evaluation objects x seeds 0/1: 228 pass against 210
+#: with 6), auto's swarms 6 each (2 per grip), so that auto moves on to its next grips sooner
+CANDIDATES, AUTO_CANDIDATES = 12, 6
 #: a candidate that misses the acceptance by less than this (mm) gets a second IK round
 _RETRY_MM = 4.0
 _LIFT = 0.10
@@ -314,7 +318,8 @@ class Synthesizer:
         # a swarm of its own for each other grip in turn
         failures = []
         for grips in [tuple(ranked[:AUTO_GRIPS]), *((g,) for g in ranked[AUTO_GRIPS:])]:
-            attempt = self.close(obj, grips, weights, seed, refine=refine)
+            attempt = self.close(obj, grips, weights, seed, refine=refine,
+                                 candidates=AUTO_CANDIDATES if grip == "auto" else CANDIDATES)
             if not attempt.reason:
                 break
             failures.append(attempt)
