@@ -3,7 +3,9 @@
 One object: every requested test (lift, hold6, balls, pulses, mass, friction, transfer) and the
 summary figures. ``--object set`` (or several ``--object``): the lift test for each object, one
 row each. Plans come from grasp synthesis (``--plan synthesized``, the default) or the scripted
-power grasp fixture (``--plan fixture``, a test tool that needs no synthesis).
+power grasp fixture (``--plan fixture``, a test tool that needs no synthesis). ``--fallback N``:
+when a synthesized plan's lift fails, the lifts of up to N plans of the synthesizer's next-ranked
+grips are simulated too, until one holds (reported beside the first choice, never instead of it).
 """
 
 from __future__ import annotations
@@ -45,6 +47,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "(default physics_control.episode.FRICTION_MARGIN)")
     parser.add_argument("--tests", default="lift,hold6,balls,pulses,mass,friction",
                         help=f"comma-separated, of {','.join(TESTS)}")
+    parser.add_argument("--fallback", type=int, default=0, metavar="N",
+                        help="after a failed lift, try up to N plans of the synthesizer's "
+                             "next-ranked grips (default 0: the first choice only)")
     parser.add_argument("--json", type=Path, metavar="OUT.json", help="write the report here")
     parser.add_argument("--markdown", type=Path, metavar="OUT.md",
                         help="tables in Markdown (default: next to --json)")
@@ -93,6 +98,8 @@ def main(args: argparse.Namespace) -> int:
                               on_world=_snapshot_writer(args.snapshots, spec),
                               progress=(lambda label: print(f"  {label}", file=sys.stderr))
                               if single else None)
+            if args.fallback and args.plan == "synthesized" and not report.get("lift_success"):
+                report["fallback"] = _fallback(plan, args)
         except ValueError as error:  # no plan, bad spec, zero mass, ...
             report = {"object": spec, "controller": args.controller, "error": str(error)}
             print(f"eval-grasp: {spec}: {error}", file=sys.stderr)
@@ -113,6 +120,31 @@ def main(args: argparse.Namespace) -> int:
     return 1 if any("error" in r for r in reports) and single else 0
 
 
+def _fallback(plan, args: argparse.Namespace) -> list[dict]:
+    """The lifts of up to ``args.fallback`` plans of the grips the synthesizer ranks after the
+    failed plan's, in its order, until one holds (grips without a plan are listed, not counted)."""
+    from grasp_synthesis.synthesis import default_synthesizer, synthesize
+
+    from .evaluation import evaluate
+
+    tried: list[dict] = []
+    ranked = [g for g in default_synthesizer().rank_grips(plan.object) if g != plan.grip]
+    for grip in ranked:
+        if sum("lift" in t for t in tried) >= args.fallback:
+            break
+        try:
+            alternative = synthesize(plan.object, grip=grip)
+        except ValueError as error:
+            tried.append({"grip": grip, "error": str(error)})
+            continue
+        report = evaluate(alternative, args.controller, ("lift",),
+                          table=_gains(args.object_gains), **_qp_options(args))
+        tried.append({"grip": grip, "lift": report["tests"]["lift"]})
+        if report["lift_success"]:
+            break
+    return tried
+
+
 def _gains(object_gains: list[float] | None) -> dict[str, tuple[float, float]]:
     from .controller import CONTROL_GAINS
 
@@ -130,9 +162,13 @@ def _qp_options(args: argparse.Namespace) -> dict[str, float]:
 def _set_summary(reports: list[dict], controller: str) -> dict:
     done = [r for r in reports if "lift_success" in r]
     ok = sum(bool(r["lift_success"]) for r in done)
+    rescued = sum(any(t.get("lift", {}).get("success") for t in r.get("fallback", ()))
+                  for r in done)
+    n = len(reports)
     return {"controller": controller, "objects": reports,
-            "lift_success_rate": ok / len(reports) if reports else None,
-            "lift_success": ok, "attempted": len(reports)}
+            "lift_success_rate": ok / n if n else None, "lift_success": ok, "attempted": n,
+            "lift_success_with_fallback": ok + rescued,
+            "lift_success_rate_with_fallback": (ok + rescued) / n if n else None}
 
 
 def _snapshot_writer(directory: Path | None, spec: str):

@@ -44,10 +44,28 @@ def markdown_report(report: dict) -> str:
     return "\n".join(lines)
 
 
+def _fallback_note(tried: list[dict]) -> str:
+    """The fallback plans' outcomes, e.g. ``fallback: spherical False (18.8 deg), tripod True``."""
+    cells = []
+    for t in tried:
+        if "error" in t:
+            cells.append(f"{t['grip']} no plan")
+            continue
+        run = t["lift"]
+        detail = run.get("reason") or (f"{1000 * run['max_position_error_m']:.1f} mm / "
+                                       f"{run['max_angle_error_deg']:.1f} deg")
+        cells.append(f"{t['grip']} {run['success']} ({detail})")
+    return "fallback: " + ", ".join(cells) if cells else ""
+
+
 def markdown_set(summary: dict) -> str:
-    """An object set: one row per object (the lift test)."""
-    lines = [f"## Lift and hold, controller {summary['controller']}: "
-             f"{summary['lift_success']} / {summary['attempted']} held", "",
+    """An object set: one row per object (the lift test of its first-choice plan; the
+    fallback plans' lifts in the note)."""
+    title = (f"## Lift and hold, controller {summary['controller']}: "
+             f"{summary['lift_success']} / {summary['attempted']} held (first choice)")
+    if any("fallback" in r for r in summary["objects"]):
+        title += f", {summary['lift_success_with_fallback']} / {summary['attempted']} with fallback"
+    lines = [title, "",
              "| object | grip | success | rise cm | max pos err mm | max angle err deg | "
              "LP min friction | note |", "|---|---|---|---|---|---|---|---|"]
     for r in summary["objects"]:
@@ -55,10 +73,12 @@ def markdown_set(summary: dict) -> str:
             lines.append(f"| {r['object']} | - | False | - | - | - | - | {r['error']} |")
             continue
         run = r["tests"]["lift"]
+        note = _fallback_note(r.get("fallback", []))
         if "reason" in run:
-            lines.append(f"| {r['object']} | {r['grip']} | False | - | - | - | - | {run['reason']} |")
+            lines.append(f"| {r['object']} | {r['grip']} | False | - | - | - | - | "
+                         f"{'; '.join(filter(None, (run['reason'], note)))} |")
             continue
         lines.append(f"| {r['object']} | {r['grip']} | {run['success']} | {100 * run['rise_m']:.1f} | "
                      f"{1000 * run['max_position_error_m']:.1f} | {run['max_angle_error_deg']:.1f} | "
-                     f"{_cell(run.get('lp_min_friction'))} | |")
+                     f"{_cell(run.get('lp_min_friction'))} | {note} |")
     return "\n".join(lines)

@@ -47,3 +47,48 @@ def test_bench_control_reports_every_stage(tmp_path) -> None:
                                             "jacobian", "step"}
     assert figures["qp_ms"] > 0 and figures["baseline_pybullet"]["step_ms_cpu"] > 0
     assert done.returncode in (0, 1)  # 1: a speed target missed on this machine, not an error
+
+
+def test_fallback_tries_the_next_ranked_grips_and_reports_both_figures(monkeypatch) -> None:
+    import argparse
+    from types import SimpleNamespace
+
+    import grasp_synthesis.synthesis as synthesis
+    import physics_control.evaluation as evaluation
+    from physics_control import cli
+    from physics_control.report import markdown_set
+
+    ranked = ["pinch", "tripod", "hook", "disk", "power"]
+    monkeypatch.setattr(synthesis, "default_synthesizer",
+                        lambda: SimpleNamespace(rank_grips=lambda obj: ranked))
+
+    def synthesize(obj, grip):
+        if grip == "tripod":
+            raise ValueError("no collision-free grasp")
+        return SimpleNamespace(object=obj, grip=grip)
+
+    def evaluate(plan, mode, tests, **kwargs):
+        held = plan.grip == "disk"
+        lift = {"success": held, "rise_m": 0.1, "max_position_error_m": 0.004,
+                "max_angle_error_deg": 3.0 if held else 30.0}
+        return {"lift_success": held, "tests": {"lift": lift}}
+
+    monkeypatch.setattr(synthesis, "synthesize", synthesize)
+    monkeypatch.setattr(evaluation, "evaluate", evaluate)
+    args = argparse.Namespace(fallback=3, controller="full", object_gains=None, grip_floor=None,
+                              friction_margin=None)
+    failed = SimpleNamespace(object="cube", grip="pinch")
+    tried = cli._fallback(failed, args)
+    assert [t["grip"] for t in tried] == ["tripod", "hook", "disk"]  # stops at the first hold
+    assert "error" in tried[0] and tried[2]["lift"]["success"]
+    args.fallback = 1
+    assert [t["grip"] for t in cli._fallback(failed, args)] == ["tripod", "hook"]
+    first = {"object": "cube", "grip": "pinch", "lift_success": False, "fallback": tried,
+             "tests": {"lift": evaluate(failed, "full", ("lift",))["tests"]["lift"]}}
+    other = {"object": "ball", "grip": "disk", "lift_success": True,
+             "tests": {"lift": evaluate(SimpleNamespace(grip="disk"), "full", ())["tests"]["lift"]}}
+    summary = cli._set_summary([first, other], "full")
+    assert summary["lift_success"] == 1 and summary["lift_success_with_fallback"] == 2
+    text = markdown_set(summary)
+    assert "1 / 2 held (first choice), 2 / 2 with fallback" in text
+    assert "tripod no plan" in text and "disk True" in text
