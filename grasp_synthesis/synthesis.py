@@ -223,14 +223,16 @@ class Synthesizer:
 
     def close(self, obj: GraspObject, grips: str | tuple[str, ...], weights: Weights = Weights(),
               seed: int = 0, yaw0: float = 0.0, refine: bool = True,
-              candidates: int = CANDIDATES) -> _Attempt:
+              candidates: int = CANDIDATES, retry_screened: bool = True) -> _Attempt:
         """The best acceptable grasp among the ``candidates`` best particles of one swarm over
         ``grips`` (one grip or several), or the best failure (``reason`` non-empty).
 
         Several grips share the :data:`SWARM` particles: each particle is seeded from its grip's
         GMM prior, keeps its grip and follows the best particle of that grip; the candidates
         are taken best first of each grip in turn (the priors' densities, of different
-        dimensions, do not rank grips against each other)."""
+        dimensions, do not rank grips against each other). A candidate whose contacts fail the
+        LP before its IK (:meth:`_holds_before_ik`) waits until the others were tried; without
+        ``retry_screened`` (auto, which has further grips to try) it is not tried at all."""
         grips = (grips,) if isinstance(grips, str) else tuple(grips)
         models = [self.models[g] for g in grips]
         field, _ = self.field(obj)
@@ -260,14 +262,33 @@ class Synthesizer:
         for g in range(len(grips)):
             mine = order[owner[order] == g]
             rank_in_grip[mine] = np.arange(len(mine))
-        best = None
-        for rank in order[np.argsort(rank_in_grip[order], kind="stable")][:candidates]:
-            model, grip = models[owner[rank]], grips[owner[rank]]
+        chosen = order[np.argsort(rank_in_grip[order], kind="stable")][:candidates]
+
+        def pose(rank: int) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+            model = models[owner[rank]]
             m, k = model.n_alpha, model.n_gamma
             x = swarm.positions[rank]
-            alpha, gamma, yaw = x[:m], x[m:m + k], float(x[-1])
-            grasp = model.final_poses(alpha[None], np.array([1.0]))[0, 0]
-            q_obj = with_palm(grasp, _yaw_frame(obj, yaw) @ palm_transform(grasp))
+            grasp = model.final_poses(x[None, :m], np.array([1.0]))[0, 0]
+            return x[:m], x[m:m + k], float(x[-1]), with_palm(
+                grasp, _yaw_frame(obj, float(x[-1])) @ palm_transform(grasp))
+
+        def in_order():
+            """The chosen particles best first, those the LP screen rejects after the rest
+            (without ``retry_screened``: only the best of them, and only if no other was)."""
+            screened = []
+            for rank in chosen:
+                pose_of = pose(rank)
+                if not refine or self._holds_before_ik(obj, field, grips[owner[rank]], pose_of[3]):
+                    yield rank, pose_of
+                else:
+                    screened.append((rank, pose_of))
+            if not retry_screened:
+                screened = screened[:1] if best is None else []
+            yield from screened
+
+        best = None
+        for rank, (alpha, gamma, yaw, q_obj) in in_order():
+            model, grip = models[owner[rank]], grips[owner[rank]]
             if refine:
                 q_obj = refine_grasp(self.hand, q_obj, self.contact_groups(grip), field,
                                      exact=lambda p: exact_signed_distance(obj.mesh, p))
@@ -284,6 +305,26 @@ class Synthesizer:
             if best is None or (pen + contact) < (best.penetration_mm + best.contact_mm):
                 best = attempt
         return best
+
+    def _holds_before_ik(self, obj, field, grip: str, q_obj: np.ndarray) -> bool:
+        """The LP screen of a candidate before its IK: each contact link's skin vertex nearest
+        the object (grid distance) moved onto the surface along the grid normal. A few ms
+        against the IK and the exact check; of the candidates it rejected over the 14
+        evaluation objects x 10 grips (seed 0), 16 of 515 passed after IK, against 96 of 380
+        it accepted."""
+        vertices = self.hand.vertices(q_obj)
+        groups = self.contact_groups(grip)
+        candidates = np.concatenate(groups)
+        values = np.full((len(vertices), 4), np.inf)
+        values[candidates] = field.with_gradient(vertices[candidates])
+        ids = nearest_in_groups(values[:, 0], groups)
+        gradient = values[ids, 1:]
+        norm = np.linalg.norm(gradient, axis=1, keepdims=True)
+        if np.any(norm < 0.5):  # outside the grid or on a ridge: no normal to judge by
+            return True
+        normals = gradient / norm
+        surface = vertices[ids] - values[ids, :1] * normals
+        return feasibility(surface, normals, obj.center_of_mass, obj.mass, obj.friction).feasible
 
     # -- whole motion --------------------------------------------------------------------------
     def rank_grips(self, obj: GraspObject) -> list[str]:
@@ -319,7 +360,8 @@ class Synthesizer:
         failures = []
         for grips in [tuple(ranked[:AUTO_GRIPS]), *((g,) for g in ranked[AUTO_GRIPS:])]:
             attempt = self.close(obj, grips, weights, seed, refine=refine,
-                                 candidates=AUTO_CANDIDATES if grip == "auto" else CANDIDATES)
+                                 candidates=AUTO_CANDIDATES if grip == "auto" else CANDIDATES,
+                                 retry_screened=grip != "auto")
             if not attempt.reason:
                 break
             failures.append(attempt)

@@ -146,3 +146,15 @@ def test_ik_clears_a_deep_hook_without_a_free_thumb_stalling_it() -> None:
     assert start < -0.005
     assert min(signed.min(), vertices[:, 2].min()) > -0.001
     assert all(signed[g].min() < 0.001 for g in synth.contact_groups("hook"))
+
+
+def test_lp_screen_keeps_a_holding_grasp_and_rejects_one_resting_on_the_top_face() -> None:
+    synth = default_synthesizer()
+    obj = parse_object_spec("cube:0.07")
+    field, _ = synth.field(obj)
+    attempt = synth.close(obj, "spherical", seed=0)
+    assert not attempt.reason
+    assert synth._holds_before_ik(obj, field, "spherical", attempt.q)
+    above = attempt.q.copy()
+    above[2] += 0.06  # every fingertip's nearest surface is now the top face: nothing lifts it
+    assert not synth._holds_before_ik(obj, field, "spherical", above)
