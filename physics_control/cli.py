@@ -38,7 +38,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--controller", choices=MODES, default="full")
     parser.add_argument("--object-gains", type=float, nargs=2, metavar=("KP", "KD"),
                         help="virtual-force gains per unit mass/inertia at friction 1, scaled by the "
-                             "object's friction (default 1000 60; Table III.1: 5 0.5)")
+                             "object's friction, for translation and rotation (default 1000 150 "
+                             "and 1000 60; Table III.1: 5 0.5)")
     parser.add_argument("--grip-floor", type=float, default=None, metavar="WEIGHTS",
                         help="least normal force per contact patch in object weights "
                              "(default physics_control.episode.GRIP_FLOOR; 0: the paper's QP)")

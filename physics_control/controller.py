@@ -41,9 +41,10 @@ TABLE_III_1: dict[str, tuple[float, float]] = {
 #: the controller's default gains: Table III.1 for the joints; the object's virtual-force gains
 #: (Eq. III.22, per unit mass / inertia, given at friction 1 and scaled by the object's friction
 #: coefficient in GraspController) raised from the paper's 5 / 0.5, with which the hand's root
-#: PD alone resisted a falling ball (README, Choices)
+#: PD alone resisted a falling ball; the translation's damping 150 (60 let a 0.3 kg ball from
+#: 0.5 m push the fixture cube 21.7 mm; 180 and 250 dropped it at friction 0.2; README, Choices)
 CONTROL_GAINS: dict[str, tuple[float, float]] = {
-    **TABLE_III_1, "object_translate": (1000.0, 60.0), "object_rotate": (1000.0, 60.0)}
+    **TABLE_III_1, "object_translate": (1000.0, 150.0), "object_rotate": (1000.0, 60.0)}
 #: a patch whose inward normal has more than this component along gravity presses on a face that
 #: slopes over the object: only friction turns its push upward, so the QP gives it the full
 #: friction coefficient instead of the margin (pyramid faces, tops of rounded objects)
