@@ -1,7 +1,7 @@
 """Quality over objects not in the database, and the ablation of Fig. III.9.
 
     python -m grasp_synthesis.evaluate [--objects SPEC ...] [--grips MODE ...] [--out DIR]
-                                       [--ablation] [--physics]
+                                       [--seed N] [--ablation] [--physics]
 
 Quality: every grip mode (and ``auto``) on every evaluation object: the final grasp's maximum
 penetration, farthest contact point, LP feasibility, or the reason the request failed.
@@ -172,6 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--objects", nargs="+", default=list(EVALUATION_OBJECTS))
     parser.add_argument("--grips", nargs="+", default=["auto", *GRIPS])
     parser.add_argument("--out", type=Path, default=Path("out/grasp_quality"))
+    parser.add_argument("--seed", type=int, default=0, help="quality: the swarm's seed")
     parser.add_argument("--ablation", action="store_true")
     parser.add_argument("--ablation-grips", nargs="+",
                         default=["spherical", "tripod", "all_but_index"])
@@ -184,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     if not args.skip_quality:
-        rows = quality(args.objects, args.grips)
+        rows = quality(args.objects, args.grips, args.seed)
         (args.out / "quality.json").write_text(json.dumps(rows, indent=1))
         (args.out / "quality.md").write_text(_quality_markdown(rows) + "\n\n"
                                              + _quality_matrix(rows) + "\n")
