@@ -46,11 +46,14 @@ def test_bad_frames_are_counted_and_tracking_resumes_on_good_ones(probe: TopicPr
 
         frame = take.frame(10)
 
-        def first_frame_processed() -> bool:  # resent until the tracker is up and compiled
+        def warmed_up() -> bool:
+            """Resent until the tracker is up and has tracked three frames: the first one (no
+            previous pose) and the ones after it (a wrist hint) compile different kernels, and
+            a frame that arrives during a compile is dropped for a newer one, not examined."""
             send(depth_image(frame.depth_mm, 2, "cam"))
-            return bool(status.messages) and status.messages[-1].frames_processed >= 1
+            return bool(status.messages) and status.messages[-1].frames_processed >= 3
 
-        probe.spin_until(first_frame_processed, 240, "the first frame (it compiles the kernels)")
+        probe.spin_until(warmed_up, 240, "three tracked frames (they compile the kernels)")
         before = status.messages[-1]
         counted_before = before.frames_processed + before.frames_dropped + before.frames_bad
         send(Image(height=240, width=320, encoding="rgb8", step=960, data=bytes(230400)))
