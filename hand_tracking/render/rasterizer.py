@@ -82,10 +82,9 @@ class MeshRasterizer:
         """Only the depth image: ``(h, w)`` float32 millimetres, 0 where empty."""
         return self._render(vertices, False)[0]
 
-    def _render(self, vertices: np.ndarray, with_vertex_ids: bool):
+    def _render(self, vertices: np.ndarray, with_ids: bool):
         vertices = validated_vertices(vertices, self.n_vertices, check_finite=False)
-        depth, tri, vid, finite = _render(vertices, self.faces, *self._intrinsics,
-                                          with_vertex_ids)
+        depth, tri, vid, finite = _render(vertices, self.faces, *self._intrinsics, with_ids)
         if not finite:
             raise ValueError("vertices must be finite")
         return depth, tri, vid
@@ -225,15 +224,16 @@ def _heaviest_corner(a, b, c, weight_a, weight_b, weight_c):
 
 
 @numba.njit(cache=True, fastmath=False, nogil=True)
-def _render(vertices, faces, fx, fy, cx, cy, width, height, near, with_vertex_ids):
-    """Depth (h, w) float32 mm (0 = empty), triangle ids and, if asked, vertex ids
-    (h, w) int32 (-1 = empty; all -1 when not asked); and False (nothing drawn) when a vertex
+def _render(vertices, faces, fx, fy, cx, cy, width, height, near, with_ids):
+    """Depth (h, w) float32 mm (0 = empty) and, if asked, triangle and vertex ids (h, w) int32
+    (-1 = empty; (0, 0) arrays when not asked); and False (nothing drawn) when a vertex
     coordinate is not finite."""
     projected, finite = _project(vertices, fx, fy, cx, cy, near)
     inv_depth = np.zeros((height, width), dtype=np.float32)  # 1/z, m^-1: ample precision
     depth = np.zeros((height, width), dtype=np.float32)
-    tri = np.full((height, width), -1, dtype=np.int32)
-    vid = np.full((height, width), -1, dtype=np.int32)
+    id_shape = (height, width) if with_ids else (0, 0)
+    tri = np.full(id_shape, -1, dtype=np.int32)
+    vid = np.full(id_shape, -1, dtype=np.int32)
     if not finite:
         return depth, tri, vid, False
     for t in range(faces.shape[0]):
@@ -281,7 +281,7 @@ def _render(vertices, faces, fx, fy, cx, cy, width, height, near, with_vertex_id
                     # hand, so this beats a second pass over the image).
                     inv_depth[j, i] = inv_z
                     depth[j, i] = np.float32(1000.0) / inv_z
-                    tri[j, i] = t
-                    if with_vertex_ids:
+                    if with_ids:
+                        tri[j, i] = t
                         vid[j, i] = _heaviest_corner(a, b, c, w_a * iza, w_b * izb, w_c * izc)
     return depth, tri, vid, True
