@@ -13,11 +13,13 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from grasp_synthesis.objects import GraspObject
 
+from .approach import guarded_closing
 from .controller import CONTROL_GAINS, GraspController, grasp_torques
-from .reference import Reference
+from .reference import Reference, reanchored
 from .world import GRAVITY, SimWorld
 
 #: stages timed in every step, in loop order
@@ -86,15 +88,28 @@ def _divergence(q: np.ndarray, qd: np.ndarray, tau: np.ndarray, object_speed: fl
     return ""
 
 
+def _on_rest(reference: Reference, rest: np.ndarray) -> Reference:
+    """``reference`` re-anchored on the object's settled pose ``rest`` (7,): the plan's grasp
+    is relative to the object, wherever the simulation lets it rest."""
+    planned = Rotation.from_quat(reference.object_pose[0, 3:])
+    rotation = Rotation.from_quat(rest[3:]) * planned.inv()
+    return reanchored(reference, rotation, rest[:3] - rotation.apply(reference.object_pose[0, :3]))
+
+
 class Episode:
     """A world set up for one reference, ready to :meth:`run` (used once)."""
 
     def __init__(self, reference: Reference, obj: GraspObject, mode: str = "full",
                  friction_margin: float = FRICTION_MARGIN, grip_floor: float = GRIP_FLOOR,
-                 table: dict[str, tuple[float, float]] = CONTROL_GAINS) -> None:
-        self.reference = reference
+                 table: dict[str, tuple[float, float]] = CONTROL_GAINS,
+                 settle: bool = True, guard: bool = True) -> None:
         self.world = SimWorld(obj, reference.mount, reference.object_pose[0], dt=reference.dt)
         self.world.reset_hand(reference.q[0])
+        if settle:
+            reference = _on_rest(reference, self.world.settle_object(reference.q[0]))
+        if guard:
+            reference = guarded_closing(self.world, reference)
+        self.reference = reference
         size = float(np.linalg.norm(obj.extents)) / 2
         self.controller = GraspController(
             mode, reference.dt, obj.friction * friction_margin, size, len(self.world.links),

@@ -7,7 +7,7 @@ are finite differences, and the object's reference is interpolated (slerp for or
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
@@ -26,6 +26,7 @@ class Reference:
     q, qd          : (n, 33) URDF_JOINTS order
     object_pose    : (n, 7) object-frame pose (x y z qx qy qz qw), world
     object_velocity, object_angular_velocity : (n, 3)
+    closing_steps  : steps of the closing phase's first and last plan frames
     grasp_start    : first step of the manipulation phase (tau_grasp applies from here)
     contact_bones  : the grip's contact bones (the plan's contacts; palm bones as "palm")
     """
@@ -37,6 +38,7 @@ class Reference:
     object_pose: np.ndarray
     object_velocity: np.ndarray
     object_angular_velocity: np.ndarray
+    closing_steps: tuple[int, int]
     grasp_start: int
     contact_bones: tuple[str, ...] = ()
 
@@ -61,6 +63,20 @@ def check_joint_names(names: tuple[str, ...] | list[str]) -> None:
                      f"(missing {listed(missing)}, unknown {listed(extra)}{order})")
 
 
+def reanchored(ref: Reference, rotation: Rotation, translation: np.ndarray) -> Reference:
+    """``ref`` moved rigidly (x -> rotation x + translation): palm and object together, the
+    fingers as they are, so the grasp keeps its place on the object where it really rests."""
+    positions, rotvecs = ref.mount.to_world(ref.q[:, :6])
+    root = ref.mount.to_joints(rotation.apply(positions) + translation,
+                               (rotation * Rotation.from_rotvec(rotvecs)).as_rotvec())
+    q = np.hstack([root, ref.q[:, 6:]])
+    pose = np.hstack([rotation.apply(ref.object_pose[:, :3]) + translation,
+                      (rotation * Rotation.from_quat(ref.object_pose[:, 3:])).as_quat()])
+    return replace(ref, q=q, qd=np.gradient(q, ref.dt, axis=0), object_pose=pose,
+                   object_velocity=rotation.apply(ref.object_velocity),
+                   object_angular_velocity=rotation.apply(ref.object_angular_velocity))
+
+
 def build_reference(plan: GraspPlan, dt: float = 1e-3) -> Reference:
     """The plan resampled every ``dt`` seconds from its first to its last frame."""
     hand_q = np.asarray(plan.hand_q, dtype=float)
@@ -81,10 +97,13 @@ def build_reference(plan: GraspPlan, dt: float = 1e-3) -> Reference:
         angular[:-1] = (rotations[1:] * rotations[:-1].inv()).as_rotvec() / dt
         angular[-1] = angular[-2]
     grasp_time = times[min(plan.phase_ends["closing"] + 1, len(times) - 1)]
+    closing = tuple(int(np.searchsorted(t, times[plan.phase_ends[k]] - 1e-9))
+                    for k in ("reaching", "closing"))
     return Reference(dt=dt, mount=mount, q=q, qd=np.gradient(q, dt, axis=0),
                      object_pose=np.hstack([positions, rotations.as_quat()]),
                      object_velocity=np.gradient(positions, dt, axis=0),
                      object_angular_velocity=angular,
+                     closing_steps=closing,
                      grasp_start=int(np.searchsorted(t, grasp_time - 1e-9)),
                      contact_bones=tuple(dict.fromkeys(
                          c.bone if c.bone in LINK_BONES else "palm" for c in plan.contacts)))

@@ -302,6 +302,24 @@ class SimWorld:
                                       + c[12] * np.asarray(c[13]))
         return out
 
+    def settle_object(self, hand_q: np.ndarray, max_steps: int = 1000, still_steps: int = 50,
+                      speed: float = 2e-3, turn: float = 0.02) -> np.ndarray:
+        """Step the world with the hand held at ``hand_q`` until the object has been still
+        (below ``speed`` m/s and ``turn`` rad/s) for ``still_steps`` steps or ``max_steps``
+        have passed; its object-frame pose (7,) then. A plan's resting pose comes from the
+        object's mesh, the simulation's from its collision model (the duck rocks to 5 deg)."""
+        still = 0
+        for _ in range(max_steps):
+            self.reset_hand(hand_q)
+            p.stepSimulation(physicsClientId=self.client)
+            v = self.object_state_vector()
+            still = still + 1 if (np.linalg.norm(v[7:10]) < speed
+                                  and np.linalg.norm(v[10:]) < turn) else 0
+            if still >= still_steps:
+                break
+        self.reset_hand(hand_q)
+        return self.object_pose()
+
     def reset_hand(self, q: np.ndarray) -> None:
         for j, value in zip(self.joints, q):
             p.resetJointState(self.hand, j, float(value), 0.0, physicsClientId=self.client)

@@ -1,0 +1,103 @@
+"""A guarded closing reference: the palm reaches its grasp pose before the fingers close on the
+object, when the plan's own closing would touch it early.
+
+The synthesizer's closing moves the palm (the duck's spherical grip: 6 cm down, 6 deg about z)
+while the fingers close; the thumb, which barely moves in its joints, is carried through the
+object (9.9 mm deep mid-closing against 1.5 mm at the grasp) and pushes it over before the
+other fingers arrive. Checked kinematically in the episode's world (the object at rest): if any
+link goes deeper into the object during closing than it is at the grasp, the closing is re-timed
+(:func:`approach_then_close`) with the least finger opening that keeps the approach clear.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pybullet as p
+
+from hand_tracking.model import JOINT_NAMES_33, POSE_33
+
+from .reference import Reference
+from .world import SimWorld
+
+#: share of the closing window in which the palm reaches its grasp pose (fingers held open)
+APPROACH_SHARE = 0.5
+#: finger openings tried, rad along each finger's closing direction (the first clear is used)
+OPENINGS = (0.2, 0.4, 0.6)
+#: penetration beyond a link's depth at the grasp that counts as an early touch, m
+SLACK = 0.001
+#: reference steps between kinematic checks
+CHECK_EVERY = 10
+
+
+def _finger_columns() -> list[np.ndarray]:
+    """Columns of the 33 joints of each finger (thumb, index, ...), by joint-name prefix."""
+    fingers = dict.fromkeys(n.split("_")[0] for n in JOINT_NAMES_33[6:])
+    return [np.array([j for j, n in enumerate(JOINT_NAMES_33) if j >= 6 and n.split("_")[0] == f])
+            for f in fingers]
+
+
+def approach_then_close(q: np.ndarray, start: int, end: int, share: float,
+                        opening: float) -> np.ndarray:
+    """``q`` (n, 33) with rows ``start``..``end`` (the closing) re-timed: the palm (columns 0-5)
+    follows its closing path in the first ``share`` of them while each finger opens ``opening``
+    rad back along its own closing direction; then the fingers close straight to the grasp,
+    all arriving at ``end``."""
+    out = np.array(q, dtype=float)
+    n = end - start
+    if n < 2 or not 0 < share < 1:
+        return out
+    s = np.arange(1, n + 1) / n
+    window = out[start:end + 1]
+    reach = np.clip(s / share, 0, 1)
+    for column in range(6):
+        out[start + 1:end + 1, column] = np.interp(reach * n, np.arange(n + 1), window[:, column])
+    close = np.clip((s - share) / (1 - share), 0, 1)[:, None]
+    for columns in _finger_columns():
+        first, grasp = window[0, columns], window[-1, columns]
+        direction = grasp - first
+        norm = np.linalg.norm(direction)
+        opened = first - opening * direction / norm if norm > 1e-9 else first
+        opened = np.clip(opened, POSE_33.lower[columns], POSE_33.upper[columns])
+        held = first + reach[:, None] * (opened - first)
+        out[start + 1:end + 1, columns] = held + close * (grasp - held)
+    return out
+
+
+def link_distances(world: SimWorld, rows: np.ndarray, reach: float = 0.005) -> np.ndarray:
+    """(len(rows), links) each collision link's least distance to the object (m, negative
+    inside; ``reach`` where farther) with the hand posed at each row of joint values."""
+    out = np.full((len(rows), len(world.links)), reach)
+    slot = {int(link): k for k, link in enumerate(world.links)}
+    for r, q in enumerate(rows):
+        world.reset_hand(q)
+        for c in p.getClosestPoints(world.hand, world.body, reach, physicsClientId=world.client):
+            k = slot.get(c[3])
+            if k is not None:
+                out[r, k] = min(out[r, k], c[8])
+    return out
+
+
+def _early_touch(world: SimWorld, q: np.ndarray, start: int, end: int) -> bool:
+    """Whether a link goes deeper into the object before ``end`` than at ``end`` (+ SLACK)."""
+    rows = np.append(np.arange(start, end, CHECK_EVERY), end)
+    d = link_distances(world, q[rows])
+    return bool((d[:-1] < np.minimum(d[-1], 0.0) - SLACK).any())
+
+
+def guarded_closing(world: SimWorld, ref: Reference) -> Reference:
+    """``ref`` as it is if its closing touches nothing early, else re-timed with the first of
+    :data:`OPENINGS` whose closing is clear (the largest if none is). The hand is left at
+    ``ref.q[0]``."""
+    start, end = ref.closing_steps
+    try:
+        if not _early_touch(world, ref.q, start, end):
+            return ref
+        for opening in OPENINGS:
+            q = approach_then_close(ref.q, start, end, APPROACH_SHARE, opening)
+            if not _early_touch(world, q, start, end):
+                break
+        return replace(ref, q=q, qd=np.gradient(q, ref.dt, axis=0))
+    finally:
+        world.reset_hand(ref.q[0])

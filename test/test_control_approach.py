@@ -1,0 +1,74 @@
+"""Guarded closing (physics_control.approach) and the object's settling before an episode."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from grasp_synthesis.objects import parse_object_spec
+from physics_control.approach import (_early_touch, _finger_columns, approach_then_close,
+                                      guarded_closing)
+from physics_control.episode import Episode
+from physics_control.evaluation import lift_plan
+from physics_control.fixture import power_grasp_plan
+from physics_control.reference import build_reference, reanchored
+from physics_control.world import SimWorld
+
+
+@pytest.fixture(scope="module")
+def reference():
+    obj = parse_object_spec("cube:0.07", mass=0.1, friction=1.0)
+    return obj, build_reference(lift_plan(power_grasp_plan(obj)))
+
+
+def test_the_palm_arrives_first_and_the_fingers_open_then_close() -> None:
+    rng = np.random.default_rng(0)
+    q = np.cumsum(rng.normal(0, 0.01, (200, 33)), axis=0)
+    out = approach_then_close(q, 50, 150, share=0.5, opening=0.3)
+    np.testing.assert_array_equal(out[:51], q[:51])
+    np.testing.assert_allclose(out[150:], q[150:], atol=1e-12)
+    np.testing.assert_allclose(out[100:151, :6], np.repeat(q[150:151, :6], 51, 0))
+    for columns in _finger_columns():
+        closing = q[150, columns] - q[50, columns]
+        # at the palm's arrival each finger is further open along its own closing direction
+        assert (out[100, columns] - q[50, columns]) @ closing < 0
+
+
+def test_a_clear_closing_is_kept_and_an_early_touch_is_re_timed(reference) -> None:
+    obj, ref = reference
+    start, end = ref.closing_steps
+    world = SimWorld(obj, ref.mount, ref.object_pose[0], dt=ref.dt)
+    try:
+        assert guarded_closing(world, ref) is ref
+        # the fingers overshoot to a fist mid-closing (into the cube), then back to the grasp
+        q = ref.q.copy()
+        bump = np.sin(np.pi * np.clip((np.arange(len(q)) - start) / (end - start), 0, 1))
+        q[:, 6:] += 0.6 * bump[:, None] * (q[end, 6:] - q[start, 6:])
+        swept = dataclasses.replace(ref, q=q)
+        assert _early_touch(world, q, start, end)
+        guarded = guarded_closing(world, swept)
+        assert guarded is not swept and not _early_touch(world, guarded.q, start, end)
+        np.testing.assert_allclose(guarded.q[end], q[end])
+    finally:
+        world.close()
+
+
+def test_the_reference_follows_the_object_to_its_rest(reference) -> None:
+    obj, ref = reference
+    turn = Rotation.from_euler("z", 10, degrees=True)
+    moved = reanchored(ref, turn, np.array([0.01, 0.0, 0.0]))
+    np.testing.assert_allclose(moved.q[:, 6:], ref.q[:, 6:])
+    np.testing.assert_allclose(moved.object_pose[:, :3],
+                               turn.apply(ref.object_pose[:, :3]) + [0.01, 0, 0], atol=1e-12)
+    # the object tilted off its planned rest: the episode re-anchors the hand on it
+    tilted = dataclasses.replace(ref, object_pose=ref.object_pose.copy())
+    tilted.object_pose[:, 2] += 0.01
+    episode = Episode(tilted, obj)
+    try:
+        assert abs(episode.reference.object_pose[0, 2] - episode.world.object_pose()[2]) < 1e-3
+        assert episode.reference.q[0, 2] < tilted.q[0, 2] - 0.005
+    finally:
+        episode.close()
