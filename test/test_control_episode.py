@@ -21,13 +21,13 @@ def plan():
 
 
 def _tracking_error(plan, mode: str, steps: int = 300) -> float:
-    reference = build_reference(plan)
-    episode = Episode(reference, plan.object, mode)
+    episode = Episode(build_reference(plan), plan.object, mode)
     try:
         result = episode.run(steps=steps)
     finally:
         episode.close()
-    return float(np.abs(result.hand_q[-1] - reference.q[result.steps[-1]]).max())
+    # the episode's reference: the plan's re-anchored on the object's rest
+    return float(np.abs(result.hand_q[-1] - episode.reference.q[result.steps[-1]]).max())
 
 
 def test_gravity_compensation_removes_the_sag(plan) -> None:
