@@ -6,7 +6,9 @@ while the fingers close; the thumb, which barely moves in its joints, is carried
 object (9.9 mm deep mid-closing against 1.5 mm at the grasp) and pushes it over before the
 other fingers arrive. Checked kinematically in the episode's world (the object at rest): if any
 link goes deeper into the object during closing than it is at the grasp, the closing is re-timed
-(:func:`approach_then_close`) with the least finger opening that keeps the approach clear.
+(:func:`approach_then_close`), each finger with the least opening of :data:`OPENINGS` that keeps
+it clear. An opening is signed: a thumb's joint-space closing direction need not point at the
+object (the 110 mm cube's tripod: opening the thumb back along it carries the tip deeper).
 """
 
 from __future__ import annotations
@@ -23,27 +25,31 @@ from .world import SimWorld
 
 #: share of the closing window in which the palm reaches its grasp pose (fingers held open)
 APPROACH_SHARE = 0.5
-#: finger openings tried, rad along each finger's closing direction (the first clear is used)
-OPENINGS = (0.2, 0.4, 0.6)
+#: finger openings tried, rad back along each finger's closing direction, in order of
+#: preference (each finger takes the first that keeps it clear, else its least deep)
+OPENINGS = (0.0, 0.2, -0.2, 0.4, -0.4, 0.6, -0.6)
 #: penetration beyond a link's depth at the grasp that counts as an early touch, m
 SLACK = 0.001
 #: reference steps between kinematic checks
 CHECK_EVERY = 10
 
 
+#: the fingers, by joint-name prefix (thumb, index, ...)
+FINGERS = tuple(dict.fromkeys(n.split("_")[0] for n in JOINT_NAMES_33[6:]))
+
+
 def _finger_columns() -> list[np.ndarray]:
-    """Columns of the 33 joints of each finger (thumb, index, ...), by joint-name prefix."""
-    fingers = dict.fromkeys(n.split("_")[0] for n in JOINT_NAMES_33[6:])
+    """Columns of the 33 joints of each of :data:`FINGERS`."""
     return [np.array([j for j, n in enumerate(JOINT_NAMES_33) if j >= 6 and n.split("_")[0] == f])
-            for f in fingers]
+            for f in FINGERS]
 
 
 def approach_then_close(q: np.ndarray, start: int, end: int, share: float,
-                        opening: float) -> np.ndarray:
+                        opening: float | np.ndarray) -> np.ndarray:
     """``q`` (n, 33) with rows ``start``..``end`` (the closing) re-timed: the palm (columns 0-5)
-    follows its closing path in the first ``share`` of them while each finger opens ``opening``
-    rad back along its own closing direction; then the fingers close straight to the grasp,
-    all arriving at ``end``."""
+    follows its closing path in the first ``share`` of them while each finger opens
+    ``opening`` rad (one, or one per :data:`FINGERS`) back along its own closing direction;
+    then the fingers close straight to the grasp, all arriving at ``end``."""
     out = np.array(q, dtype=float)
     n = end - start
     if n < 2 or not 0 < share < 1:
@@ -54,7 +60,8 @@ def approach_then_close(q: np.ndarray, start: int, end: int, share: float,
     for column in range(6):
         out[start + 1:end + 1, column] = np.interp(reach * n, np.arange(n + 1), window[:, column])
     close = np.clip((s - share) / (1 - share), 0, 1)[:, None]
-    for columns in _finger_columns():
+    openings = np.broadcast_to(opening, (len(FINGERS),))
+    for columns, opening in zip(_finger_columns(), openings):
         first, grasp = window[0, columns], window[-1, columns]
         direction = grasp - first
         norm = np.linalg.norm(direction)
@@ -79,25 +86,36 @@ def link_distances(world: SimWorld, rows: np.ndarray, reach: float = 0.005) -> n
     return out
 
 
-def _early_touch(world: SimWorld, q: np.ndarray, start: int, end: int) -> bool:
-    """Whether a link goes deeper into the object before ``end`` than at ``end`` (+ SLACK)."""
+def _early_excess(world: SimWorld, q: np.ndarray, start: int, end: int) -> np.ndarray:
+    """(links,) how much deeper (m) each link goes into the object before ``end`` than at it."""
     rows = np.append(np.arange(start, end, CHECK_EVERY), end)
     d = link_distances(world, q[rows])
-    return bool((d[:-1] < np.minimum(d[-1], 0.0) - SLACK).any())
+    return (np.minimum(d[-1], 0.0) - d[:-1]).max(axis=0)
+
+
+def _early_touch(world: SimWorld, q: np.ndarray, start: int, end: int) -> bool:
+    """Whether a link goes deeper into the object before ``end`` than at ``end`` (+ SLACK)."""
+    return bool((_early_excess(world, q, start, end) > SLACK).any())
 
 
 def guarded_closing(world: SimWorld, ref: Reference) -> Reference:
-    """``ref`` as it is if its closing touches nothing early, else re-timed with the first of
-    :data:`OPENINGS` whose closing is clear (the largest if none is). The hand is left at
-    ``ref.q[0]``."""
+    """``ref`` as it is if its closing touches nothing early, else re-timed with each finger's
+    first clear opening of :data:`OPENINGS` (its least deep if none is clear; the fingers move
+    independently behind the same palm path). The hand is left at ``ref.q[0]``."""
     start, end = ref.closing_steps
     try:
         if not _early_touch(world, ref.q, start, end):
             return ref
-        for opening in OPENINGS:
-            q = approach_then_close(ref.q, start, end, APPROACH_SHARE, opening)
-            if not _early_touch(world, q, start, end):
-                break
+        excess = np.array([_early_excess(world, approach_then_close(ref.q, start, end,
+                                                                    APPROACH_SHARE, o), start, end)
+                           for o in OPENINGS])
+        chosen = []
+        for finger in FINGERS:
+            links = [k for k, b in enumerate(world.link_bones) if b.split("_")[0] == finger]
+            worst = excess[:, links].max(axis=1)
+            clear = np.flatnonzero(worst <= SLACK)
+            chosen.append(OPENINGS[clear[0] if len(clear) else int(worst.argmin())])
+        q = approach_then_close(ref.q, start, end, APPROACH_SHARE, np.array(chosen))
         return replace(ref, q=q, qd=np.gradient(q, ref.dt, axis=0))
     finally:
         world.reset_hand(ref.q[0])
