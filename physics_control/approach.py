@@ -7,7 +7,9 @@ object (9.9 mm deep mid-closing against 1.5 mm at the grasp) and pushes it over 
 other fingers arrive. Checked kinematically in the episode's world (the object at rest): if any
 link goes deeper into the object during closing than it is at the grasp, the closing is re-timed
 (:func:`approach_then_close`), each finger with the least opening of :data:`OPENINGS` that keeps
-it clear. An opening is signed: a thumb's joint-space closing direction need not point at the
+it clear; when no opening clears them behind the plan's palm path (the 110 mm cube's tripod: the
+palm's own descent carries the thumb 23 mm into the cube), the palm goes through a pre-grasp
+pose backed off from the object (:data:`PREGRASP_M`) and then straight in. An opening is signed: a thumb's joint-space closing direction need not point at the
 object (the 110 mm cube's tripod: opening the thumb back along it carries the tip deeper).
 """
 
@@ -28,6 +30,10 @@ APPROACH_SHARE = 0.5
 #: finger openings tried, rad back along each finger's closing direction, in order of
 #: preference (each finger takes the first that keeps it clear, else its least deep)
 OPENINGS = (0.0, 0.2, -0.2, 0.4, -0.4, 0.6, -0.6)
+#: pre-grasp distances tried, m: the grasp's palm pose moved away from the object's centre
+PREGRASP_M = (0.02, 0.04, 0.06)
+#: share of the palm's path spent reaching the pre-grasp pose (the rest goes straight in)
+PREGRASP_SHARE = 0.6
 #: penetration beyond a link's depth at the grasp that counts as an early touch, m
 SLACK = 0.001
 #: reference steps between kinematic checks
@@ -98,24 +104,55 @@ def _early_touch(world: SimWorld, q: np.ndarray, start: int, end: int) -> bool:
     return bool((_early_excess(world, q, start, end) > SLACK).any())
 
 
+def via_pregrasp(ref: Reference, centre: np.ndarray, distance: float) -> np.ndarray:
+    """``ref.q`` with the closing's palm path replaced: straight (root joints) to the grasp's palm
+    pose moved ``distance`` m away from ``centre`` (3,), then straight in to the grasp."""
+    start, end = ref.closing_steps
+    positions, rotvecs = ref.mount.to_world(ref.q[end, :6])
+    away = positions[0] - centre
+    away /= max(float(np.linalg.norm(away)), 1e-9)
+    pre = ref.mount.to_joints(positions + distance * away, rotvecs)[0]
+    q = ref.q.copy()
+    k = start + int(PREGRASP_SHARE * (end - start))
+    q[start:k + 1, :6] = q[start, :6] + np.linspace(0, 1, k - start + 1)[:, None] * (pre - q[start, :6])
+    q[k:end + 1, :6] = pre + np.linspace(0, 1, end - k + 1)[:, None] * (q[end, :6] - pre)
+    return q
+
+
+def _fingers_opened(world: SimWorld, q: np.ndarray, start: int,
+                    end: int) -> tuple[np.ndarray, float]:
+    """Behind ``q``'s palm path: each finger's first clear opening (else its least deep) and the
+    worst remaining excess (m) over every link."""
+    excess = np.array([_early_excess(world, approach_then_close(q, start, end, APPROACH_SHARE, o),
+                                     start, end) for o in OPENINGS])
+    finger_of = np.array([b.split("_")[0] for b in world.link_bones])
+    chosen, worst = [], float(excess[0, ~np.isin(finger_of, FINGERS)].max(initial=-np.inf))
+    for finger in FINGERS:
+        depth = excess[:, finger_of == finger].max(axis=1)
+        clear = np.flatnonzero(depth <= SLACK)
+        pick = clear[0] if len(clear) else int(depth.argmin())
+        chosen.append(OPENINGS[pick])
+        worst = max(worst, float(depth[pick]))
+    return np.array(chosen), worst
+
+
 def guarded_closing(world: SimWorld, ref: Reference) -> Reference:
-    """``ref`` as it is if its closing touches nothing early, else re-timed with each finger's
-    first clear opening of :data:`OPENINGS` (its least deep if none is clear; the fingers move
-    independently behind the same palm path). The hand is left at ``ref.q[0]``."""
+    """``ref`` as it is if its closing touches nothing early; else re-timed behind the plan's
+    palm path or, if that cannot be cleared, the first clear of the pre-grasp paths (the least
+    deep if none is), each finger with its own opening. The hand is left at ``ref.q[0]``."""
     start, end = ref.closing_steps
     try:
         if not _early_touch(world, ref.q, start, end):
             return ref
-        excess = np.array([_early_excess(world, approach_then_close(ref.q, start, end,
-                                                                    APPROACH_SHARE, o), start, end)
-                           for o in OPENINGS])
-        chosen = []
-        for finger in FINGERS:
-            links = [k for k, b in enumerate(world.link_bones) if b.split("_")[0] == finger]
-            worst = excess[:, links].max(axis=1)
-            clear = np.flatnonzero(worst <= SLACK)
-            chosen.append(OPENINGS[clear[0] if len(clear) else int(worst.argmin())])
-        q = approach_then_close(ref.q, start, end, APPROACH_SHARE, np.array(chosen))
+        centre = world.object_state().position
+        best = None
+        for palm in [ref.q] + [via_pregrasp(ref, centre, d) for d in PREGRASP_M]:
+            openings, worst = _fingers_opened(world, palm, start, end)
+            if best is None or worst < best[2]:
+                best = (palm, openings, worst)
+            if worst <= SLACK:
+                break
+        q = approach_then_close(best[0], start, end, APPROACH_SHARE, best[1])
         return replace(ref, q=q, qd=np.gradient(q, ref.dt, axis=0))
     finally:
         world.reset_hand(ref.q[0])

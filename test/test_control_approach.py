@@ -9,8 +9,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from grasp_synthesis.objects import parse_object_spec
-from physics_control.approach import (_early_touch, _finger_columns, approach_then_close,
-                                      guarded_closing)
+from physics_control.approach import (PREGRASP_SHARE, _early_touch, _finger_columns,
+                                      approach_then_close, guarded_closing, via_pregrasp)
 from physics_control.episode import Episode
 from physics_control.evaluation import lift_plan
 from physics_control.fixture import power_grasp_plan
@@ -72,3 +72,18 @@ def test_the_reference_follows_the_object_to_its_rest(reference) -> None:
         assert episode.reference.q[0, 2] < tilted.q[0, 2] - 0.005
     finally:
         episode.close()
+
+
+def test_the_pregrasp_path_backs_off_from_the_object_then_goes_straight_in(reference) -> None:
+    _, ref = reference
+    start, end = ref.closing_steps
+    centre = ref.object_pose[end, :3]
+    q = via_pregrasp(ref, centre, 0.04)
+    np.testing.assert_allclose(q[end], ref.q[end], atol=1e-12)
+    np.testing.assert_array_equal(q[:start + 1], ref.q[:start + 1])
+    k = start + int(PREGRASP_SHARE * (end - start))
+    pre, _ = ref.mount.to_world(q[k, :6])
+    grasp, _ = ref.mount.to_world(ref.q[end, :6])
+    assert np.linalg.norm(pre[0] - grasp[0]) == pytest.approx(0.04, abs=1e-9)
+    assert np.linalg.norm(pre[0] - centre) == pytest.approx(np.linalg.norm(grasp[0] - centre) + 0.04,
+                                                            abs=1e-9)
