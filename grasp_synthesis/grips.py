@@ -32,7 +32,8 @@ class GripMode:
     elevation_deg: float
     rest_posture: str = "tucked"  # the fingers that do not close: "tucked", "relaxed", "straight"
     spread: float = 0.0            # extra abduction of the closing fingers (rad)
-    thumb: str = "oppose"          # thumb synergy: "oppose" (pad to the finger pads) or "wrap"
+    thumb: str = "oppose"          # thumb synergy: "oppose" (pad to the finger pads), "wrap"
+    #                                (across the palm) or "key" (pad to the index's radial side)
     whole_finger: bool = False     # a finger (palm) contact: the palm side of the finger (palm)
 
 
@@ -55,7 +56,7 @@ GRIPS: dict[str, GripMode] = {g.name: g for g in (
     GripMode("tripod", ("thumb", "index", "middle"), ("thumb_distal", "index_distal", "middle_distal"),
              _pairs("thumb_distal", ("index_distal", "middle_distal")), 90.0, rest_posture="relaxed"),
     GripMode("lateral", ("thumb",), ("thumb_distal", "index_middle"),
-             (("thumb_distal", "index_middle"),), 90.0, rest_posture="relaxed", thumb="wrap"),
+             (("thumb_distal", "index_middle"),), 90.0, rest_posture="relaxed", thumb="key"),
     GripMode("hook", ("index", "middle", "ring", "pinky"),
              ("palm", "index_distal", "middle_distal", "ring_distal", "pinky_distal"),
              _pairs("palm", ("index_distal", "middle_distal", "ring_distal")), 0.0,
@@ -80,10 +81,18 @@ def antagonist_indices(grip: GripMode) -> list[tuple[int, int]]:
 # Finger synergies: joint values at closure s = 0 (open, before the aperture) and s = 1.
 _FINGER_OPEN = {"mcp_flex": -0.1, "pip_flex": 0.05, "dip_flex": 0.05}
 _FINGER_CLOSED = {"mcp_flex": 1.45, "pip_flex": 1.6, "dip_flex": 1.1}
+# The key grip's thumb opens as "wrap" does and closes with its pad on the radial side of the
+# relaxed index's middle phalanx, turned towards it (twists at their limits; fitted to the mean
+# hand: pad centre 7 mm from that side, pad normal 35 deg from the palm normal): a thumb that
+# wraps across the palm sweeps over an object held beside the index and never presses it there.
 _THUMB_OPEN = {"oppose": {"tm_flex": 0.3, "tm_abd": 0.7, "mcp_flex": 0.0, "ip_flex": 0.0},
-               "wrap": {"tm_flex": -0.3, "tm_abd": 0.25, "mcp_flex": 0.0, "ip_flex": -0.1}}
+               "wrap": {"tm_flex": -0.3, "tm_abd": 0.25, "mcp_flex": 0.0, "ip_flex": -0.1},
+               "key": {"tm_flex": -0.3, "tm_abd": 0.25, "tm_twist": 0.0, "mcp_flex": 0.0,
+                       "mcp_abd": 0.0, "mcp_twist": 0.0, "ip_flex": -0.1}}
 _THUMB_CLOSED = {"oppose": {"tm_flex": 0.55, "tm_abd": 0.0, "mcp_flex": 0.6, "ip_flex": 0.7},
-                 "wrap": {"tm_flex": 0.85, "tm_abd": 0.65, "mcp_flex": 0.6, "ip_flex": 0.9}}
+                 "wrap": {"tm_flex": 0.85, "tm_abd": 0.65, "mcp_flex": 0.6, "ip_flex": 0.9},
+                 "key": {"tm_flex": 0.42, "tm_abd": 0.0, "tm_twist": -0.52, "mcp_flex": 0.0,
+                         "mcp_abd": -0.05, "mcp_twist": -0.17, "ip_flex": 0.0}}
 _POSTURES = {"tucked": 1.0, "relaxed": 0.55, "straight": 0.05}
 _ABDUCTION_SIGN = {"index": 1.0, "middle": 0.0, "ring": 1.0, "pinky": 1.0}
 

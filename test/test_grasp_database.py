@@ -8,9 +8,9 @@ import pytest
 
 from grasp_synthesis.database.build import database_object
 from grasp_synthesis.database.format import DatabaseFileError, load_database, save_database
-from grasp_synthesis.database.generate import Variation, find_grasp, sequence
+from grasp_synthesis.database.generate import Variation, _close_finger, find_grasp, sequence
 from grasp_synthesis.feasibility import feasibility
-from grasp_synthesis.grips import GRIPS
+from grasp_synthesis.grips import GRIPS, _J
 from grasp_synthesis.hand import hand_geometry
 from grasp_synthesis.motion_model import ModelFileError, load_models
 from grasp_synthesis.plan import FPS
@@ -83,3 +83,37 @@ def test_a_damaged_model_file_is_refused(tmp_path) -> None:
     np.savez(path, format=np.array("something else"), version=np.array(1))
     with pytest.raises(ModelFileError, match="not a"):
         load_models(path)
+
+
+class _SweepScene:
+    """A stand-in scene whose thumb clearance depends on tm_flex alone: free, then inside an
+    object over a band of closures, then free again (a sweep over the object and past it)."""
+
+    finger_ids = {"thumb": np.arange(3)}
+
+    def clearance(self, q: np.ndarray, ids: np.ndarray) -> float:
+        tm = q[_J["thumb_tm_flex"]]
+        return 0.01 * abs(tm - 0.2) - 0.0018  # within 0.2 mm (touching) for tm_flex 0 .. 0.4
+
+
+def test_a_finger_stops_at_its_first_touch_even_if_its_sweep_leaves_the_object() -> None:
+    grip = GRIPS["lateral"]  # key thumb: tm_flex -0.3 (open) -> 0.42 (closed)
+    s = _close_finger(_SweepScene(), np.zeros(33), grip, "thumb", 1.0)
+    assert s is not None
+    tm = -0.3 + s * (0.42 + 0.3)
+    assert tm == pytest.approx(0.0, abs=1e-3)  # the band's near edge, not "never touches"
+
+
+def test_the_key_grip_presses_an_object_against_the_index() -> None:
+    obj = database_object("cylinder:0.025:0.12")
+    field = SignedDistanceField.from_mesh(obj.mesh)
+    found = find_grasp(obj, field, hand_geometry(), GRIPS["lateral"],
+                       Variation.sample(np.random.default_rng([3, 1])))
+    assert found is not None
+    _, contacts = found
+    assert [c[0] for c in contacts] == ["thumb_distal", "index_middle"]
+    surface = np.array([c[3] for c in contacts])
+    normals = field.with_gradient(surface)[:, 1:]
+    assert normals[0] @ normals[1] < -0.5  # opposite sides, not the thumb on the top
+    assert feasibility(surface, normals, obj.center_of_mass, obj.mass, obj.friction).feasible
+

@@ -26,12 +26,14 @@ from ..feasibility import feasibility
 from ..quality import W_E1, W_E2, grasp_quality
 from ..sdf import SignedDistanceField
 
-#: closest a hand vertex may come to the object or table at the grasp (m); bisection steps
-_CLEARANCE, _BISECTIONS = 2e-4, 14
+#: closest a hand vertex may come to the object or table at the grasp (m); closures scanned
+#: for a finger's first touch, then bisection steps between the last free and first touching
+_CLEARANCE, _SCAN, _BISECTIONS = 2e-4, 9, 11
 _RETREAT = 0.05  # pre-grasp: palm this far back along the approach (m)
 _SIDE_HEIGHT = 0.075  # lowest grip centre of a side grasp: the little finger clears the table
 _MAX_STAND_OFF, _MAX_GAP = 0.12, 0.003  # farthest grip centre below the palm; contact gap (m)
-_EXTRA_STAND_OFF = np.array([0.0, 0.006, 0.012])  # stand-offs tried past the first free one (m)
+#: stand-offs tried past the first free one (m), in turn until a grasp there holds
+_EXTRA_STAND_OFF = np.array([0.0, 0.006, 0.012, 0.02, 0.03, 0.04])
 #: sideways offsets of the grip centre (m); the key grip's, beyond its object's half-width
 _LATERAL_OFFSETS, _KEY_GAPS = (-0.02, 0.0, 0.02, 0.04), (0.001, 0.003, 0.006)
 _TWISTS = np.radians([-40.0, -20.0, 0.0, 20.0, 40.0])  # hand turns about the palm normal
@@ -123,9 +125,13 @@ def _close_finger(scene: _Scene, q: np.ndarray, grip: GripMode, finger: str,
         finger_pose(trial, finger, s, aperture, grip.spread, grip.thumb)
         return scene.clearance(trial, ids)
 
-    if at(0.0) < _CLEARANCE or at(1.0) > _CLEARANCE:
+    # the first touch, not any: a finger's sweep may pass through the object and out again
+    # (the key grip's thumb swept over its object's top and cleared it by closure 1)
+    steps = np.linspace(0.0, 1.0, _SCAN)
+    first = next((k for k, s in enumerate(steps) if at(s) <= _CLEARANCE), None)
+    if first is None or first == 0:
         return None
-    lo, hi = 0.0, 1.0
+    lo, hi = steps[first - 1], steps[first]
     for _ in range(_BISECTIONS):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if at(mid) > _CLEARANCE else (lo, mid)
@@ -211,6 +217,25 @@ def _lateral_offsets(scene: _Scene, grip: GripMode, rot: np.ndarray) -> tuple[fl
     return tuple(float(index[:, 1].max()) + half + gap for gap in _KEY_GAPS)
 
 
+def _placement(scene: _Scene, grip: GripMode, rot: np.ndarray, position: np.ndarray,
+               aperture: float) -> tuple[float, np.ndarray, list] | None:
+    """(score, grasp pose, contacts) with the palm at (rot, position), or None unless every
+    closing finger touches, nothing penetrates, every contact bone is within :data:`_MAX_GAP`
+    and the contacts pass the dynamic feasibility LP."""
+    found = _grasp_at(scene, grip, rot, position, aperture)
+    if found is None:
+        return None
+    contacts = _contacts(scene, grip, found[0])
+    if max(c[4] for c in contacts) > _MAX_GAP:
+        return None
+    points = np.array([c[3] for c in contacts])
+    normals = scene.field.with_gradient(points)[:, 1:]
+    obj = scene.obj
+    if not feasibility(points, normals, obj.center_of_mass, obj.mass, obj.friction).feasible:
+        return None
+    return _score(scene, grip, contacts), found[0], contacts
+
+
 def find_grasp(obj: GraspObject, field: SignedDistanceField, hand: HandGeometry, grip: GripMode,
                variation: Variation):
     """(grasp pose (33,), contacts) of the best placement around the approach, or None.
@@ -238,21 +263,11 @@ def find_grasp(obj: GraspObject, field: SignedDistanceField, hand: HandGeometry,
                     continue
                 for out in free + _EXTRA_STAND_OFF:
                     position = centre - rot @ (offset + np.array([0, 0, -out]))
-                    found = _grasp_at(scene, grip, rot, position, variation.aperture)
+                    found = _placement(scene, grip, rot, position, variation.aperture)
                     if found is not None:
                         break
-                if found is None:
-                    continue
-                contacts = _contacts(scene, grip, found[0])
-                if max(c[4] for c in contacts) > _MAX_GAP:
-                    continue
-                score = _score(scene, grip, contacts)
-                if best is not None and score >= best[0]:
-                    continue
-                points = np.array([c[3] for c in contacts])
-                normals = field.with_gradient(points)[:, 1:]
-                if feasibility(points, normals, obj.center_of_mass, obj.mass, obj.friction).feasible:
-                    best = (score, found[0], contacts)
+                if found is not None and (best is None or found[0] < best[0]):
+                    best = found
     if best is None:
         return None
     return best[1], [c[:4] for c in best[2]]
