@@ -47,6 +47,11 @@ _LINK_MASS, _LINK_INERTIA = 1e-4, 1e-9
 _PALM_BONES = ("palm", "index_metacarpal", "middle_metacarpal", "ring_metacarpal",
                "pinky_metacarpal")
 _EFFORT, _VELOCITY = 50.0, 50.0
+#: added to every finger link's principal inertia, kg m^2: the reflected inertia of the tendons
+#: and muscles that move a finger joint (the phalanges alone are 1e-9-1e-6 kg m^2). Without it
+#: the stable PD's torque on a phalanx held still by a contact is Kp e M / (M + dt Kd), a
+#: thousandth of Kp e; swept 1e-5 / 3e-5 / 1e-4 / 3e-4 (README, Choices)
+ARMATURE = 3e-5
 _PALM_FACES = 60
 _HEEL_X = 0.03  # m along the palm from the wrist: the heel of the palm, below the metacarpals
 
@@ -131,7 +136,7 @@ def _inertial(mass: float, com: np.ndarray, diag: np.ndarray) -> str:
 
 def _dummy_link(name: str) -> str:
     return (f'<link name="{name}">'
-            + _inertial(_LINK_MASS, np.zeros(3), np.full(3, _LINK_INERTIA)) + "</link>")
+            + _inertial(_LINK_MASS, np.zeros(3), np.full(3, _LINK_INERTIA + ARMATURE)) + "</link>")
 
 
 def _joint(name: str, kind: str, parent: str, child: str, axis, origin: np.ndarray | None = None,
@@ -239,7 +244,7 @@ def describe_hand(model: HandModel | None = None, palm_mesh_file: str = "palm.ob
                 parts.append(_dummy_link(child))
             chain_parent = child
         com, diag = _inertia_capsule(capsule, mass)
-        parts.append(f'<link name="{bone}">{_inertial(mass, com, diag)}'
+        parts.append(f'<link name="{bone}">{_inertial(mass, com, diag + ARMATURE)}'
                      f'{_capsule(capsule, np.eye(4))}</link>')
     parts.append("</robot>")
     capsules.update({bone: c for bone, (c, _) in zip(_PALM_BONES[1:], metacarpals)})

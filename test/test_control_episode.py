@@ -46,8 +46,11 @@ def test_full_controller_lifts_and_holds_the_cube(plan) -> None:
     assert report["qp_ms"] > 0
 
 
-def test_pd_tracking_alone_drops_it(plan) -> None:
-    assert not evaluate(plan, "pd", ("lift",))["lift_success"]
+def test_pd_tracking_alone_drops_twice_the_mass_the_full_controller_holds(plan) -> None:
+    # with the fingers' armature PD alone lifts the nominal cube (README); twice its mass it drops
+    heavy = dataclasses.replace(plan, object=dataclasses.replace(plan.object, mass=2 * plan.object.mass))
+    assert not evaluate(heavy, "pd", ("lift",))["lift_success"]
+    assert evaluate(heavy, "full", ("lift",))["lift_success"]
 
 
 def test_a_diverging_simulation_stops_with_a_reason(plan) -> None:
