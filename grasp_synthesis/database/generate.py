@@ -33,7 +33,7 @@ _RETREAT = 0.05  # pre-grasp: palm this far back along the approach (m)
 _SIDE_HEIGHT = 0.075  # lowest grip centre of a side grasp: the little finger clears the table
 _MAX_STAND_OFF, _MAX_GAP = 0.12, 0.003  # farthest grip centre below the palm; contact gap (m)
 #: stand-offs tried past the first free one (m), in turn until a grasp there holds
-_EXTRA_STAND_OFF = np.array([0.0, 0.006, 0.012, 0.02, 0.03, 0.04])
+_EXTRA_STAND_OFF = np.array([0.0, 0.006, 0.012])
 #: sideways offsets of the grip centre (m); the key grip's, beyond its object's half-width
 _LATERAL_OFFSETS, _KEY_GAPS = (-0.02, 0.0, 0.02, 0.04), (0.001, 0.003, 0.006)
 _TWISTS = np.radians([-40.0, -20.0, 0.0, 20.0, 40.0])  # hand turns about the palm normal
@@ -242,9 +242,9 @@ def find_grasp(obj: GraspObject, field: SignedDistanceField, hand: HandGeometry,
 
     Placements: the hand turned about its palm normal by each of :data:`_TWISTS`, its grip
     centre shifted along the fingers and sideways, brought in as close as the open hand
-    allows. A placement counts if every closing finger touches, nothing penetrates and the
-    contacts pass the dynamic feasibility LP (a captured grasp holds its object); the best
-    by E_q wins.
+    allows (or :data:`_EXTRA_STAND_OFF` further out, in turn, until a grasp there holds). A
+    placement counts if every closing finger touches, nothing penetrates and the contacts pass
+    the dynamic feasibility LP (a captured grasp holds its object); the best by E_q wins.
     """
     scene = _Scene(obj, field, hand)
     lo, hi = obj.mesh.bounds
