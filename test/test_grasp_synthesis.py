@@ -123,11 +123,15 @@ def test_whole_finger_grips_may_touch_with_any_phalanx_on_the_palm_side() -> Non
     assert {BONE_NAMES[b] for b in hand.dominant[thumb]} == {"thumb_distal"}
 
 
-def test_power_grasp_of_the_pyramid_touches_with_palm_and_every_finger() -> None:
-    plan = synthesize(parse_object_spec("pyramid:0.08:0.07"), "power")
+def test_power_grasp_of_a_cylinder_touches_with_palm_and_every_finger() -> None:
+    """A power grasp wraps the fingers: the palm, the thumb's pad and every finger touch, some
+    fingers with a proximal or middle phalanx rather than the tip."""
+    plan = synthesize(parse_object_spec("cylinder:0.03:0.1"), "power")
     assert plan.lp_feasible and plan.max_penetration_mm <= 1.0 and plan.max_contact_distance_mm <= 2.0
     fingers = [c.bone.split("_")[0] for c in plan.contacts]
     assert fingers[1:] == ["thumb", "index", "middle", "ring", "pinky"]
+    assert plan.contacts[0].bone.endswith("metacarpal")
+    assert any(not c.bone.endswith("distal") for c in plan.contacts[2:])
 
 
 def test_ik_clears_a_deep_hook_without_a_free_thumb_stalling_it() -> None:
