@@ -20,7 +20,7 @@ from numba import njit
 from scipy.spatial.transform import Rotation
 
 from .skeleton import HINGE, ROOT_ROTATION, TRANSLATION, PoseSpace, Skeleton
-from .skinning import _bone_point, skin_vertex
+from .skinning import _bone_point, _skin_kernel
 
 
 @njit(cache=True)
@@ -166,8 +166,7 @@ def _posed_points(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local,
     w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
     fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
     out = np.empty((local.shape[0], 3))
-    for i in range(local.shape[0]):
-        skin_vertex(local, bones, weights, rot, trans, i, out)
+    _skin_kernel(local, bones, weights, rot, trans, out)
     return out
 
 

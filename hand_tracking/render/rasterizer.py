@@ -101,7 +101,7 @@ def render(
 
     vertices : (n, 3) float, optical frame, metres. faces : (m, 3) int, indices into vertices.
     """
-    return MeshRasterizer(camera, faces, _count(vertices), near_m).render(vertices)
+    return MeshRasterizer(camera, faces, vertex_count(vertices), near_m).render(vertices)
 
 
 def render_depth(
@@ -111,7 +111,7 @@ def render_depth(
     near_m: float = DEFAULT_NEAR_M,
 ) -> np.ndarray:
     """Only the depth image: ``(h, w)`` float32 millimetres, 0 where empty (see ``render``)."""
-    return MeshRasterizer(camera, faces, _count(vertices), near_m).render_depth(vertices)
+    return MeshRasterizer(camera, faces, vertex_count(vertices), near_m).render_depth(vertices)
 
 
 def visible_vertices(
@@ -142,7 +142,7 @@ def depth_to_uint16(depth_mm: np.ndarray) -> np.ndarray:
     return rounded.astype(np.uint16)
 
 
-def _count(vertices: np.ndarray) -> int:
+def vertex_count(vertices: np.ndarray) -> int:
     """How many rows ``vertices`` has (0 for a scalar: the shape check then names it)."""
     shape = np.shape(vertices)
     return shape[0] if shape else 0

@@ -12,8 +12,8 @@ from trimesh.ray.ray_triangle import ray_triangle_id
 from trimesh.triangles import points_to_barycentric
 
 from hand_tracking.render.camera import PinholeCamera
-from hand_tracking.render.rasterizer import (DEFAULT_NEAR_M, RenderResult, validated_faces,
-                                             validated_vertices)
+from hand_tracking.render.rasterizer import (DEFAULT_NEAR_M, MeshRasterizer, RenderResult,
+                                             validated_vertices, vertex_count)
 
 
 class _BoundsIndex:
@@ -37,10 +37,8 @@ def raycast_render(
     near_m: float = DEFAULT_NEAR_M,
 ) -> RenderResult:
     """``rasterizer.render`` by ray casting (same arguments and result; seconds, not ms)."""
-    if not near_m > 0:
-        raise ValueError(f"near plane must be positive, got {near_m}")
-    vertices = validated_vertices(vertices, np.shape(vertices)[0] if np.ndim(vertices) else 0)
-    faces = validated_faces(faces, len(vertices))
+    faces = MeshRasterizer(camera, faces, vertex_count(vertices), near_m).faces  # same checks
+    vertices = validated_vertices(vertices, vertex_count(vertices))
     triangles = vertices[faces]
     normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
     keep = (np.einsum("ij,ij->i", normals, triangles[:, 0]) < 0) & (

@@ -16,8 +16,8 @@ Energy (Eq. II.21): ``lambda1 E_data + lambda2 E_smoothness + lambda3 E_joint`` 
   points, can outweigh the soft term and bend a finger backwards: a curling finger seen end-on
   then settles hyperextended).
 * E_silhouette (an addition, weight ``silhouette_weight``; 0 turns it off): a camera-facing
-  model vertex that projects outside the observed hand-and-forearm silhouette is pulled, at its depth, to the
-  nearest silhouette pixel (x and y residuals, mm). The data-to-model term alone cannot curl a
+  model vertex that projects outside the observed hand-and-forearm silhouette is pulled, at its
+  depth, to the nearest silhouette pixel (x and y residuals, mm). The data-to-model term alone cannot curl a
   finger that the data shows folded: no observed point lies near the model's extended finger.
 
 Gauss-Newton (Eq. II.27) with the analytic pose Jacobian, correspondences rebuilt every
