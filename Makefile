@@ -20,13 +20,14 @@ $(STAMP): requirements.txt requirements-test.txt setup.py
 
 # What the tests need from outside the venv, set up before the suite enters its network
 # namespace (where apt cannot reach anything): iproute2/util-linux for the namespace, and the
-# Fast DDS peer of ../shared/interop, built (its script apt-installs Fast DDS) into the cache
+# Fast DDS peer (test/interop/fastdds_peer, a copy of ../shared/interop's, so that a clone
+# anywhere is complete), built (its script apt-installs Fast DDS) into the cache
 # directory the tests look in.
 FASTDDS_PEER_DIR := $(if $(XDG_CACHE_HOME),$(XDG_CACHE_HOME)/handgrasp/fastdds_peer,/tmp/handgrasp-fastdds-peer)
 system-deps:
 	@command -v ip >/dev/null && command -v unshare >/dev/null || \
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq iproute2 util-linux)
-	bash ../shared/interop/fastdds_peer/build.sh $(FASTDDS_PEER_DIR) >/dev/null
+	bash test/interop/fastdds_peer/build.sh $(FASTDDS_PEER_DIR) >/dev/null
 
 demo: $(STAMP)
 	$(VENV)/bin/handgrasp demo

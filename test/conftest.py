@@ -12,8 +12,9 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-#: the peer's sources: shared/ lies beside the repository (as in CI)
-FASTDDS_PEER_SOURCE = REPO.parent / "shared" / "interop" / "fastdds_peer"
+#: the peer's sources: a copy of shared/interop/fastdds_peer kept in the repository, so that a
+#: clone anywhere can build it
+FASTDDS_PEER_SOURCE = REPO / "test" / "interop" / "fastdds_peer"
 
 
 def _domain_in_use(domain: int) -> bool:
@@ -50,7 +51,7 @@ def _peer_build_dir() -> Path:
 
 @pytest.fixture(scope="session")
 def fastdds_peer() -> Path:
-    """The Fast DDS peer's executable, built (once, into a cache directory) from shared/.
+    """The Fast DDS peer's executable, built (once, into a cache directory) from its sources.
 
     A peer that cannot be built fails the test with the reason: interop is not optional.
     """
