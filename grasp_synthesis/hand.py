@@ -16,7 +16,7 @@ from numba import njit
 from scipy.spatial.transform import Rotation
 
 from hand_tracking.model import BONE_NAMES, POSE_33, HandModel
-from hand_tracking.model.kinematics import fk_kernel
+from hand_tracking.model.kinematics import fk_solve
 from hand_tracking.model.skinning import skinned_point
 
 #: pose indices of the palm's position and rotation vector
@@ -91,10 +91,7 @@ def hand_geometry() -> HandGeometry:
 def _posed_points(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones, weights,
                   ids, out):
     """out[k] = skinned vertex ids[k] at pose q (FK, then LBS of the selected vertices only)."""
-    n, d = parents.shape[0], q.shape[0]
-    rot, trans = np.empty((n, 3, 3)), np.empty((n, 3))
-    w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
-    fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
+    rot, trans, _, _ = fk_solve(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs)
     for k in range(ids.shape[0]):
         out[k, 0], out[k, 1], out[k, 2] = skinned_point(local, bones, weights, rot, trans, ids[k])
 

@@ -159,12 +159,20 @@ def _padded(rows: list[np.ndarray]) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _posed_points(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones, weights):
-    """``fk_kernel`` then linear blend skinning of every point: (n, 3), in one call."""
+def fk_solve(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs):
+    """``fk_kernel`` into new arrays: bone rotations (b, 3, 3), translations (b, 3), DoF world
+    axes and origins (d, 3) (a numba building block, as ``KinematicChain.solve`` returns them)."""
     n_bones, d = parents.shape[0], q.shape[0]
     rot, trans = np.empty((n_bones, 3, 3)), np.empty((n_bones, 3))
     w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
     fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
+    return rot, trans, w_axes, w_orig
+
+
+@njit(cache=True, nogil=True)
+def _posed_points(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones, weights):
+    """``fk_kernel`` then linear blend skinning of every point: (n, 3), in one call."""
+    rot, trans, _, _ = fk_solve(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs)
     out = np.empty((local.shape[0], 3))
     _skin_kernel(local, bones, weights, rot, trans, out)
     return out
@@ -199,13 +207,7 @@ class KinematicChain:
 
     def solve(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Bone rotations (n,3,3), translations (n,3), DoF world axes (d,3), origins (d,3)."""
-        q = self.space.check(q)
-        n, d = self.skeleton.n_bones, self.space.size
-        rot, trans = np.empty((n, 3, 3)), np.empty((n, 3))
-        w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
-        fk_kernel(q, self._parents, self._rest_rot, self._rest_off, self._kinds, self._axes,
-                   self._bone_dofs, rot, trans, w_axes, w_orig)
-        return rot, trans, w_axes, w_orig
+        return fk_solve(self.space.check(q), *self.kernel_arrays)
 
     def posed_points(self, q: np.ndarray, local: np.ndarray, bones: np.ndarray,
                      weights: np.ndarray) -> np.ndarray:

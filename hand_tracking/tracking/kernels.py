@@ -11,7 +11,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from hand_tracking.model.kinematics import fk_kernel, _left_jacobian
+from hand_tracking.model.kinematics import _left_jacobian, fk_solve
 from hand_tracking.model.skinning import _skin_kernel, skin_vertex
 
 
@@ -560,13 +560,11 @@ def damped_step(a, b, damping, max_step, delta):
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def pose_model(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones, weights,
                faces):
-    """The model at pose q in one call: ``KinematicChain.solve`` (``kinematics.fk_kernel``),
+    """The model at pose q in one call: ``KinematicChain.solve`` (``kinematics.fk_solve``),
     then ``skin_and_normals``. Returns vertices, normals (n, 3), bone rotations (b, 3, 3) and
     translations (b, 3), DoF world axes and origins (d, 3)."""
-    n_bones, d, n = parents.shape[0], q.shape[0], local.shape[0]
-    rot, trans = np.empty((n_bones, 3, 3)), np.empty((n_bones, 3))
-    w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
-    fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
+    n = local.shape[0]
+    rot, trans, w_axes, w_orig = fk_solve(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs)
     vertices, normals = np.empty((n, 3)), np.empty((n, 3))
     skin_and_normals(local, bones, weights, rot, trans, faces, vertices, normals)
     return vertices, normals, rot, trans, w_axes, w_orig
@@ -604,10 +602,8 @@ def pose_hand(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bon
     them (all other vertices and normals are 0). With the faces that touch the hand and every
     vertex of those, the hand's vertices and normals come out exactly as ``pose_model``'s (the
     same sums in the same order)."""
-    n_bones, d, n = parents.shape[0], q.shape[0], local.shape[0]
-    rot, trans = np.empty((n_bones, 3, 3)), np.empty((n_bones, 3))
-    w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
-    fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
+    n = local.shape[0]
+    rot, trans, w_axes, w_orig = fk_solve(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs)
     vertices, normals = np.zeros((n, 3)), np.zeros((n, 3))
     _skin_list(local, bones, weights, rot, trans, vertex_list, vertices)
     _accumulate_normals(vertices, faces, normals)
@@ -628,10 +624,8 @@ def skin_vertices(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local,
                   vertex_list):
     """The skinned positions (n, 3) of the vertices in ``vertex_list`` at pose q, exactly as
     ``SubjectHand.vertices`` gives them (the others 0)."""
-    n_bones, d, n = parents.shape[0], q.shape[0], local.shape[0]
-    rot, trans = np.empty((n_bones, 3, 3)), np.empty((n_bones, 3))
-    w_axes, w_orig = np.empty((d, 3)), np.empty((d, 3))
-    fk_kernel(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, rot, trans, w_axes, w_orig)
+    n = local.shape[0]
+    rot, trans, w_axes, w_orig = fk_solve(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs)
     vertices = np.zeros((n, 3))
     _skin_list(local, bones, weights, rot, trans, vertex_list, vertices)
     return vertices
