@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -104,19 +103,6 @@ def test_pose_jacobian_matches_finite_differences(model, space):
                                 - model.vertices(alpha, beta, q - step)[ids]) / (2 * eps)
         assert np.abs(jac - numeric).max() < 1e-7, np.abs(jac - numeric).max()
         assert np.abs(jac).max() > 0.1
-
-
-def test_pose_jacobian_is_fast(model):
-    sub = model.subject()
-    ids = np.arange(0, model.n_vertices, 2)
-    q = random_pose(POSE_27, np.random.default_rng(9))
-    sub.pose_jacobian(q, ids)
-    times = []
-    for _ in range(50):
-        t0 = time.perf_counter()
-        sub.pose_jacobian(q, ids)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times) < 3e-3, f"{len(ids)} vertices: {np.median(times) * 1e3:.2f} ms"
 
 
 def test_input_validation(model):

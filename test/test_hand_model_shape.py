@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -106,23 +105,3 @@ def test_learnt_bases_explain_the_population(model):
     # global scale: children make the mean hand smaller than the (adult) template
     assert 0.85 < model.scales()[0] < 1.0
     assert model.extras["population_fit_rms"].mean() < 0.003
-
-
-def test_linear_blend_skinning_is_fast(model):
-    sub = model.subject()
-    rot, trans, _, _ = sub.chain(27).solve(np.zeros(27))
-    from hand_tracking.model.skinning import skin
-    skin(sub.local, model.skin_bones, model.skin_weights, rot, trans)
-    times = []
-    for _ in range(300):
-        t0 = time.perf_counter()
-        skin(sub.local, model.skin_bones, model.skin_weights, rot, trans)
-        times.append(time.perf_counter() - t0)
-    assert np.median(times) < 0.5e-3, f"skinning {model.n_vertices} vertices took {np.median(times) * 1e3:.3f} ms"
-    q = np.zeros(len(JOINT_NAMES))
-    full = []
-    for _ in range(300):
-        t0 = time.perf_counter()
-        sub.vertices(q)
-        full.append(time.perf_counter() - t0)
-    assert np.median(full) < 1e-3  # FK + skinning

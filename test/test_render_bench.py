@@ -28,3 +28,13 @@ def test_benchmark_reports_render_and_baseline_timings():
 def test_benchmark_rejects_no_repeats():
     with pytest.raises(ValueError, match="repeats must be >= 1"):
         run_render_benchmark(repeats=0, camera=SMALL)
+
+
+def test_benchmark_times_skinning_of_the_hand_model():
+    result = run_render_benchmark(repeats=3, camera=SMALL)
+    assert result["workload"].startswith("hand_tracking.model mesh")
+    for key in ("skin_ms", "skin_and_render_ms"):
+        assert 0 < result[key]["median"] <= result[key]["p90"]
+    out = io.StringIO()
+    print_table(result, file=out)
+    assert "linear blend skinning" in out.getvalue()

@@ -140,6 +140,7 @@ def run_render_benchmark(
         "pixels": int(first.mask.sum()),
         "repeats": repeats,
         "render_ms": None,
+        "skin_ms": None,
         "skin_and_render_ms": None,
         "baseline": "trimesh ray casting (pixels in the mesh's box)",
         "baseline_repeats": baseline_repeats,
@@ -150,6 +151,7 @@ def run_render_benchmark(
         lambda frame: rasterizer.render(posed[frame % len(posed)]), repeats)
     if workload.skin is not None:
         skin = workload.skin
+        result["skin_ms"] = _timings_ms(skin, repeats)
         result["skin_and_render_ms"] = _timings_ms(
             lambda frame: rasterizer.render(skin(frame)), repeats
         )
@@ -168,6 +170,8 @@ def print_table(result: dict, file: TextIO | None = None) -> None:
           f"{result['pixels']} pixels covered; camera {result['camera']}", file=out)
     rows = [("render (numba z-buffer)", result["render_ms"], result["repeats"])]
     if result["skin_and_render_ms"] is not None:
+        rows.append(("linear blend skinning (forward kinematics + every vertex)",
+                     result["skin_ms"], result["repeats"]))
         rows.append(("skinning + render", result["skin_and_render_ms"], result["repeats"]))
     rows.append((f"baseline: {result['baseline']}", result["baseline_ms"], result["baseline_repeats"]))
     print(f"{'step':<58} {'median ms':>10} {'p90 ms':>10} {'runs':>6} {'CPU median':>11}",
