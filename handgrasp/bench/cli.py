@@ -12,6 +12,7 @@ import importlib
 from pathlib import Path
 from types import ModuleType
 
+from handgrasp.bench.measure import host_speed
 from handgrasp.bench.report import load_line, machine_load, write_json
 
 #: benchmark name -> module implementing it
@@ -27,9 +28,13 @@ BENCHMARKS: dict[str, str] = {
 
 def _run(module: ModuleType, args: argparse.Namespace) -> int:
     load = machine_load()
+    load["host_speed_before"] = host_speed()
     print(load_line(load), flush=True)
     result = module.run(args)
     print(result.text, flush=True)
+    load["host_speed_after"] = host_speed()
+    print(f"host speed (a fixed serial loop, M iterations/s): {load['host_speed_before']:.0f} "
+          f"before, {load['host_speed_after']:.0f} after", flush=True)
     if args.json is not None:
         write_json(args.json, {"machine": load, **result.figures})
     return 1 if result.passed is False else 0

@@ -8,6 +8,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
+import numba
+
 from handgrasp.bench.report import latency_summary
 
 
@@ -75,3 +77,22 @@ def host_load(before: list[int], after: list[int]) -> dict[str, float]:
     idle = delta[3] + delta[4]
     return {"busy_pct": 100.0 * (total - idle - delta[7]) / total,
             "steal_pct": 100.0 * delta[7] / total}
+
+
+def host_speed(iterations: int = 20_000_000) -> float:
+    """Millions of iterations per second of a fixed serial floating-point loop (each step waits
+    for the one before): how fast one core of this host runs right now, whatever the code under
+    test does. This VM's figure has drifted by up to 2x within minutes, which moves every
+    benchmark with it; the benchmarks print it before and after their run."""
+    _serial_loop(1, 0.999999)  # compile or load from the cache first
+    start = time.perf_counter()
+    _serial_loop(iterations, 0.999999)
+    return iterations / (time.perf_counter() - start) / 1e6
+
+
+@numba.njit(cache=True)
+def _serial_loop(iterations: int, factor: float) -> float:
+    x = 1.0
+    for _ in range(iterations):
+        x = x * factor + 1e-9
+    return x
