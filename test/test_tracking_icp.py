@@ -183,18 +183,12 @@ def test_fused_normal_equations_match_the_jacobian_path(scene, weights):
 
 
 def test_pose_model_matches_the_subjects_skinning(scene):
-    """Positions exactly as the subject skins them; the skinned normals are the mesh's normals
-    at the rest pose and stay within a few degrees of the posed mesh's face normals."""
     take, frame, _ = scene[1.0]
     icp = ArticulatedICP(take.hand, take.camera, take.model.faces)
-    rest = icp.pose_model(np.zeros(27))
-    np.testing.assert_allclose(rest.normals, take.hand.normals(np.zeros(27)), atol=1e-12)
     q = _perturbed(frame.pose, 60, 2.0)
     posed = icp.pose_model(q)
     np.testing.assert_array_equal(posed.vertices, take.hand.vertices(q))
-    np.testing.assert_allclose(np.linalg.norm(posed.normals, axis=1), 1.0, atol=1e-12)
-    angle = np.degrees(np.arccos(np.clip(np.sum(posed.normals * take.hand.normals(q), axis=1), -1, 1)))
-    assert np.median(angle) < 2.0 and np.percentile(angle, 99) < 15.0, (np.median(angle), np.percentile(angle, 99))
+    np.testing.assert_array_equal(posed.normals, take.hand.normals(q))
 
 
 def test_damped_step_matches_numpy(scene):

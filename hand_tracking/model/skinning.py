@@ -37,35 +37,6 @@ def skin_vertex(local, bones, weights, rot, trans, i, out):
     out[i, 0], out[i, 1], out[i, 2] = skinned_point(local, bones, weights, rot, trans, i)
 
 
-@njit(cache=True, inline="always")
-def skinned_normal(local_normals, bones, weights, rot, i):
-    """Linear blend skinning of point i's normal: the unit (x, y, z) of
-    ``sum_m w_im R_b local_normals[i, m]`` (the bones' rotations only; ``bone_local_normals``
-    gives local_normals). A numba building block."""
-    x = y = z = 0.0
-    for m in range(local_normals.shape[1]):
-        w = weights[i, m]
-        if w == 0.0:
-            continue
-        b = bones[i, m]
-        lx, ly, lz = local_normals[i, m, 0], local_normals[i, m, 1], local_normals[i, m, 2]
-        x += w * (rot[b, 0, 0] * lx + rot[b, 0, 1] * ly + rot[b, 0, 2] * lz)
-        y += w * (rot[b, 1, 0] * lx + rot[b, 1, 1] * ly + rot[b, 1, 2] * lz)
-        z += w * (rot[b, 2, 0] * lx + rot[b, 2, 1] * ly + rot[b, 2, 2] * lz)
-    norm = np.sqrt(x * x + y * y + z * z)
-    if norm > 0.0:
-        return x / norm, y / norm, z / norm
-    return x, y, z
-
-
-def bone_local_normals(normals: np.ndarray, rot: np.ndarray, bones: np.ndarray) -> np.ndarray:
-    """Unit normals (n, 3) of a posed mesh expressed in each of their skinning bones' frames
-    (bone rotations ``rot`` (n_bones, 3, 3) of that pose; bones (n, m)): (n, m, 3), what
-    ``skinned_normal`` blends. Taken at the rest pose, skinning them reproduces the rest normals
-    there and carries each vertex's normal with its bones elsewhere (no face pass per pose)."""
-    return np.ascontiguousarray(np.einsum("nmji,nj->nmi", rot[bones], normals))
-
-
 @njit(cache=True, nogil=True)
 def _skin_kernel(local, bones, weights, rot, trans, out):
     for i in range(local.shape[0]):

@@ -24,7 +24,7 @@ Gauss-Newton (Eq. II.27) with the analytic pose Jacobian, correspondences rebuil
 iteration. The depth error E_d (Eq. II.19) of the result decides success: ``E_d < tau``.
 
 An iteration is three GIL-free numba calls (``kernels``): the hand posed (forward kinematics,
-linear blend skinning of the positions and of the rest pose's normals: no pass over the faces); the correspondences and the whole Gauss-Newton system, each matched
+skinning, normals); the correspondences and the whole Gauss-Newton system, each matched
 vertex's 3x27 Jacobian built inline on only the DoFs that move it and accumulated into J^T J
 and J^T r, never stored (``reference.unfused_normal_equations`` is the two-pass way through
 ``SubjectHand.pose_jacobian``); the damped step.
@@ -43,7 +43,6 @@ import numpy as np
 
 from hand_tracking.model.model import SubjectHand
 from hand_tracking.model.skeleton import POSE_27
-from hand_tracking.model.skinning import bone_local_normals
 from hand_tracking.render.camera import PinholeCamera
 from hand_tracking.render.rasterizer import MeshRasterizer
 from hand_tracking.tracking import kernels
@@ -157,16 +156,16 @@ class ArticulatedICP:
         self._local = np.ascontiguousarray(subject.local, dtype=float)
         self._bones = np.ascontiguousarray(subject.model.skin_bones, dtype=np.int64)
         self._weights = np.ascontiguousarray(subject.model.skin_weights, dtype=float)
+        self._model_faces = np.ascontiguousarray(subject.model.faces, dtype=np.int64)
         self._groups = kernels.vertex_dof_groups(self._bones, self._weights, self._chain._kinds,
                                                  self._chain._bone_chain)
-        # normals are skinned as the positions are, from the rest pose's face normals
-        rest_rot = self._chain.solve(np.zeros(POSE_27.size))[0]
-        rest_normals = subject.model.vertex_normals(subject.rest_vertices())
-        self._local_normals = bone_local_normals(rest_normals, rest_rot, self._bones)
-        self._model_args = (*self._chain.kernel_arrays, self._local, self._bones, self._weights)
-        self._skin_args = (*self._chain.kernel_arrays, self._local, self._local_normals,
-                           self._bones, self._weights)
-        self._all_vertices = np.arange(subject.model.n_vertices, dtype=np.int64)
+        chain = self._chain
+        self._model_args = (*chain.kernel_arrays, self._local, self._bones, self._weights,
+                            self._model_faces)
+        # an iteration poses only the faces touching the hand and their vertices
+        touching = hand[self._model_faces].any(axis=1)
+        self._hand_faces = np.ascontiguousarray(self._model_faces[touching])
+        self._hand_posed = np.union1d(self.vertex_ids, self._hand_faces.ravel()).astype(np.int64)
         self._face_vertices = np.unique(self.faces).astype(np.int64)  # what E_d renders
         self._rasterizer = MeshRasterizer(camera, self.faces, subject.model.n_vertices)
         self._limits = (np.ascontiguousarray(POSE_27.lower, dtype=float),
@@ -174,18 +173,17 @@ class ArticulatedICP:
 
     # -- the pieces of one iteration --------------------------------------------------------------
     def pose_model(self, q: np.ndarray) -> _Posed:
-        """Skin the model at pose q: vertices and unit normals (n, 3) (``kernels.pose_vertices``:
-        the normals are the rest normals carried by linear blend skinning)."""
-        return self._pose(q, self._all_vertices)
+        """Skin the model at pose q: vertices and unit normals (n, 3)."""
+        q = POSE_27.check(q)
+        vertices, normals, *solution = kernels.pose_model(q, *self._model_args)
+        return _Posed(vertices, normals, tuple(solution))
 
     def pose_hand(self, q: np.ndarray) -> _Posed:
         """``pose_model`` of the hand only (what an iteration reads): the hand's vertices and
         normals exactly as ``pose_model`` gives them, the forearm stub's left 0."""
-        return self._pose(q, self.vertex_ids)
-
-    def _pose(self, q: np.ndarray, vertex_list: np.ndarray) -> _Posed:
-        vertices, normals, *solution = kernels.pose_vertices(POSE_27.check(q), *self._skin_args,
-                                                             vertex_list)
+        q = POSE_27.check(q)
+        vertices, normals, *solution = kernels.pose_hand(q, *self._model_args[:-1],
+                                                         self._hand_faces, self._hand_posed)
         return _Posed(vertices, normals, tuple(solution))
 
     def correspondences(self, posed: _Posed, observation: Segmentation,
@@ -301,7 +299,7 @@ class ArticulatedICP:
 
     def depth_error(self, q: np.ndarray, observation: Segmentation) -> float:
         """E_d of Eq. II.19 (mm): the rendered hand against the observed frame."""
-        vertices = kernels.skin_vertices(POSE_27.check(q), *self._model_args, self._face_vertices)
+        vertices = kernels.skin_vertices(POSE_27.check(q), *self._model_args[:-1], self._face_vertices)
         rendered = self._rasterizer.render_depth(vertices)
         return float(kernels.depth_error(rendered, observation.depth_mm, observation.mask,
                                          float(self.config.depth_clamp_mm))[0])

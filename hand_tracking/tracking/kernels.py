@@ -12,7 +12,50 @@ import numba
 import numpy as np
 
 from hand_tracking.model.kinematics import _left_jacobian, fk_solve
-from hand_tracking.model.skinning import skin_vertex, skinned_normal
+from hand_tracking.model.skinning import _skin_kernel, skin_vertex
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def skin_and_normals(local, bones, weights, rot, trans, faces, vertices, normals):
+    """Linear blend skinning and area-weighted unit vertex normals in one call: fills vertices
+    and normals (n, 3) exactly as ``SubjectHand.vertices`` and ``HandModel.vertex_normals`` do
+    (``skinning._skin_kernel``, then ``skinning._normals_kernel``'s sums in the same order)."""
+    _skin_kernel(local, bones, weights, rot, trans, vertices)
+    normals[:] = 0.0
+    _accumulate_normals(vertices, faces, normals)
+    for v in range(normals.shape[0]):
+        _normalise_row(normals, v)
+
+
+@numba.njit(cache=True, inline="always")
+def _normalise_row(normals, v):
+    """Scale normals[v] to unit length (left as it is when zero)."""
+    x, y, z = normals[v, 0], normals[v, 1], normals[v, 2]
+    norm = np.sqrt(x**2 + y**2 + z**2)
+    if norm > 0.0:
+        normals[v, 0] = x / norm
+        normals[v, 1] = y / norm
+        normals[v, 2] = z / norm
+
+
+@numba.njit(cache=True, inline="always")
+def _accumulate_normals(vertices, faces, normals):
+    """Add every face's area-weighted normal (twice its area) to its three vertices."""
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        ax, ay, az = vertices[a, 0], vertices[a, 1], vertices[a, 2]
+        ux, uy, uz = vertices[b, 0] - ax, vertices[b, 1] - ay, vertices[b, 2] - az
+        vx, vy, vz = vertices[c, 0] - ax, vertices[c, 1] - ay, vertices[c, 2] - az
+        nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+        normals[a, 0] += nx
+        normals[a, 1] += ny
+        normals[a, 2] += nz
+        normals[b, 0] += nx
+        normals[b, 1] += ny
+        normals[b, 2] += nz
+        normals[c, 0] += nx
+        normals[c, 1] += ny
+        normals[c, 2] += nz
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -515,6 +558,19 @@ def damped_step(a, b, damping, max_step, delta):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def pose_model(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones, weights,
+               faces):
+    """The model at pose q in one call: ``KinematicChain.solve`` (``kinematics.fk_solve``),
+    then ``skin_and_normals``. Returns vertices, normals (n, 3), bone rotations (b, 3, 3) and
+    translations (b, 3), DoF world axes and origins (d, 3)."""
+    n = local.shape[0]
+    rot, trans, w_axes, w_orig = fk_solve(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs)
+    vertices, normals = np.empty((n, 3)), np.empty((n, 3))
+    skin_and_normals(local, bones, weights, rot, trans, faces, vertices, normals)
+    return vertices, normals, rot, trans, w_axes, w_orig
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def iteration_system(q, q_ref, lower, upper, points, pixels, data_normals, vertices, normals,
                      candidates, fx, fy, cx, cy, height, width, half_window, max_dist2, min_cos,
                      sil_mask, sil_nearest, sil_row0, sil_col0, local, bones, weights, rot, trans,
@@ -540,21 +596,19 @@ def iteration_system(q, q_ref, lower, upper, points, pixels, data_normals, verti
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def pose_vertices(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, local_normals,
-                  bones, weights, vertex_list):
-    """The model at pose q for the vertices in ``vertex_list`` (the others are 0): forward
-    kinematics (``kinematics.fk_solve``), then linear blend skinning of their positions
-    (exactly as ``SubjectHand.vertices``) and of their normals (``skinning.skinned_normal``).
-    Returns vertices, normals (n, 3), bone rotations (b, 3, 3) and translations (b, 3), DoF
-    world axes and origins (d, 3)."""
+def pose_hand(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones, weights,
+              faces, vertex_list):
+    """``pose_model`` restricted to the vertices in ``vertex_list`` and the ``faces`` among
+    them (all other vertices and normals are 0). With the faces that touch the hand and every
+    vertex of those, the hand's vertices and normals come out exactly as ``pose_model``'s (the
+    same sums in the same order)."""
     n = local.shape[0]
     rot, trans, w_axes, w_orig = fk_solve(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs)
     vertices, normals = np.zeros((n, 3)), np.zeros((n, 3))
+    _skin_list(local, bones, weights, rot, trans, vertex_list, vertices)
+    _accumulate_normals(vertices, faces, normals)
     for k in range(vertex_list.shape[0]):
-        i = vertex_list[k]
-        skin_vertex(local, bones, weights, rot, trans, i, vertices)
-        normals[i, 0], normals[i, 1], normals[i, 2] = skinned_normal(local_normals, bones, weights,
-                                                                     rot, i)
+        _normalise_row(normals, vertex_list[k])
     return vertices, normals, rot, trans, w_axes, w_orig
 
 
