@@ -4,8 +4,11 @@ The optimiser leaves contact points near but not on the surface. Damped Gauss-Ne
 33 DoF pulls each contact link of the grip onto the surface: its contact point is the link's
 skin vertex nearest the object at each iteration (a pad touches where it is closest, so a
 fixed vertex would fight the pad's tilt), its residual the signed distance minus
-:data:`CONTACT_TARGET`. Every other hand vertex closer than :data:`CLEARANCE` to the object or
-the table is pushed back out (one-sided residuals, weighted higher, so the fix never buys
+:data:`CONTACT_TARGET`. The contact is with the object only: a link lower over the table
+than near the object once took the table for its contact and was pulled down onto it (the
+duck's power palm stayed 15 mm off the duck, the teddy's hook palm 18 mm, each held up by the
+pinky resting on the table). Every other hand vertex closer than :data:`CLEARANCE` to the
+object or the table is pushed back out (one-sided residuals, weighted higher, so the fix never buys
 contact with penetration), and a weak prior keeps the pose near the optimiser's. A step is
 limited per DoF: a DoF whose step exceeds its limit gets extra damping (in proportion to the
 excess and its curvature) and the step is solved again, so the DoFs that can move still take
@@ -62,21 +65,22 @@ def refine_grasp(hand: HandGeometry, q0: np.ndarray, groups: list[np.ndarray], f
         use_table = table < distance
         clear = np.where(use_table, table, distance)
         normal = np.where(use_table[:, None], np.array([0.0, 0.0, 1.0]), gradient)
-        contact_ids = nearest_in_groups(clear, groups)
+        # a contact is on the object; the table only blocks (a contact vertex too)
+        contact_ids = nearest_in_groups(distance, groups)
         is_blocked = clear < CLEARANCE
-        is_blocked[contact_ids] = False
+        is_blocked[contact_ids] &= use_table[contact_ids]
         blocked = np.flatnonzero(is_blocked)
         if it < iterations and not len(blocked) and \
-                np.abs(clear[contact_ids] - CONTACT_TARGET).max() < _CONVERGED:
+                np.abs(distance[contact_ids] - CONTACT_TARGET).max() < _CONVERGED:
             it = iterations  # converged on the grid: on to the exact polish
             continue
-        ids = np.concatenate([contact_ids, blocked])
-        residual = np.concatenate([_W_CONTACT * (clear[contact_ids] - CONTACT_TARGET),
+        residual = np.concatenate([_W_CONTACT * (distance[contact_ids] - CONTACT_TARGET),
                                    _W_CLEAR * (clear[blocked] - CLEARANCE)])
         weights = np.concatenate([np.full(len(contact_ids), _W_CONTACT),
                                   np.full(len(blocked), _W_CLEAR)])
-        jac = subject.pose_jacobian(q, ids)                    # (k, 3, 33)
-        rows = np.einsum("kc,kcd->kd", normal[ids], jac) * weights[:, None]
+        jac = subject.pose_jacobian(q, np.concatenate([contact_ids, blocked]))  # (k, 3, 33)
+        directions = np.concatenate([gradient[contact_ids], normal[blocked]])
+        rows = np.einsum("kc,kcd->kd", directions, jac) * weights[:, None]
         # einsum, not BLAS: threaded BLAS on a 33 x 33 product only waits for busy cores
         lhs = np.einsum("ki,kj->ij", rows, rows) + (_W_PRIOR + _DAMPING) * np.eye(len(q))
         rhs = -np.einsum("ki,k->i", rows, residual) - _W_PRIOR * (q - q0)

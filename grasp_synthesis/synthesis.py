@@ -214,11 +214,7 @@ class Synthesizer:
             local = np.linalg.solve(transforms[bone], np.append(vertices[v], 1.0))[:3]
             contacts.append(Contact(BONE_NAMES[bone], local, s))
         lp = feasibility(surface, normals, obj.center_of_mass, obj.mass, obj.friction)
-        reason = ("" if penetration <= MAX_PENETRATION_MM and distance.max() * 1000 <= MAX_CONTACT_MM
-                  and lp.feasible else
-                  f"penetration {penetration:.2f} mm, "
-                  f"farthest contact {distance.max() * 1000:.2f} mm, "
-                  f"LP {'feasible' if lp.feasible else 'infeasible'}")
+        reason = _failure_reason(model.grip, penetration, distance, contacts, lp.feasible)
         return penetration, float(distance.max() * 1000), lp, tuple(contacts), normals, reason
 
     def close(self, obj: GraspObject, grips: str | tuple[str, ...], weights: Weights = Weights(),
@@ -448,6 +444,22 @@ class Synthesizer:
         _, _, paths, ends = self._examples.get(grip, self._examples[""])
         example = paths[nearest_example(ends, displacement)]
         return laplacian_edit(example, np.zeros(3), displacement)[1:]
+
+
+def _failure_reason(grip: str, penetration_mm: float, distance: np.ndarray,
+                    contacts: tuple[Contact, ...], feasible: bool) -> str:
+    """"" for a grasp within the acceptance, else what failed: the penetration, the farthest
+    contact and each link farther off (its bone; the palm by name: its bones are metacarpals),
+    the LP's verdict."""
+    distance_mm = 1000 * distance
+    if penetration_mm <= MAX_PENETRATION_MM and distance_mm.max() <= MAX_CONTACT_MM and feasible:
+        return ""
+    off = ", ".join(f"{'palm' if link == 'palm' else c.bone} {d:.1f}"
+                    for link, c, d in zip(GRIPS[grip].contact_bones, contacts, distance_mm)
+                    if d > MAX_CONTACT_MM)
+    return (f"penetration {penetration_mm:.2f} mm, farthest contact {distance_mm.max():.2f} mm"
+            + (f" ({off} mm off)" if off else "")
+            + f", LP {'feasible' if feasible else 'infeasible'}")
 
 
 def _smoothstep(s: np.ndarray) -> np.ndarray:

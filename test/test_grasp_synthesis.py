@@ -152,6 +152,29 @@ def test_ik_clears_a_deep_hook_without_a_free_thumb_stalling_it() -> None:
     assert all(signed[g].min() < 0.001 for g in synth.contact_groups("hook"))
 
 
+def test_ik_pulls_each_contact_link_onto_the_object_not_the_table() -> None:
+    """The duck's best power particle has its palm 15 mm off the duck but lower over the table:
+    an IK that took the nearer of object and table for a link's contact pulled the palm down
+    to the table (it stayed 14.5 mm off the duck, held up by the pinky on the table)."""
+    synth = default_synthesizer()
+    obj = parse_object_spec("urdf:duck_vhacd.urdf")
+    field, _ = synth.field(obj)
+    best = synth.close(obj, "power", seed=0, refine=False, candidates=1)
+    grasp = synth.models["power"].final_poses(best.alpha[None], np.array([1.0]))[0, 0]
+    q0 = with_palm(grasp, _yaw_frame(obj, best.yaw) @ palm_transform(grasp))
+    groups = synth.contact_groups("power")
+    palm = groups[GRIPS["power"].contact_bones.index("palm")]
+    start = synth.hand.vertices(q0)
+    off = exact_signed_distance(obj.mesh, start[palm]).min()
+    assert off > 0.01 and start[palm, 2].min() < off
+    q = refine_grasp(synth.hand, q0, groups, field,
+                     exact=lambda p: exact_signed_distance(obj.mesh, p))
+    vertices = synth.hand.vertices(q)
+    signed = exact_signed_distance(obj.mesh, vertices)
+    assert all(np.abs(signed[g]).min() < 0.001 for g in groups)
+    assert min(signed.min(), vertices[:, 2].min()) > -0.001
+
+
 def test_lp_screen_keeps_a_holding_grasp_and_rejects_one_resting_on_the_top_face() -> None:
     synth = default_synthesizer()
     obj = parse_object_spec("cube:0.07")
