@@ -44,7 +44,7 @@ CHECK_EVERY = 10
 FINGERS = tuple(dict.fromkeys(n.split("_")[0] for n in JOINT_NAMES_33[6:]))
 
 
-def _finger_columns() -> list[np.ndarray]:
+def finger_columns() -> list[np.ndarray]:
     """Columns of the 33 joints of each of :data:`FINGERS`."""
     return [np.array([j for j, n in enumerate(JOINT_NAMES_33) if j >= 6 and n.split("_")[0] == f])
             for f in FINGERS]
@@ -67,7 +67,7 @@ def approach_then_close(q: np.ndarray, start: int, end: int, share: float,
         out[start + 1:end + 1, column] = np.interp(reach * n, np.arange(n + 1), window[:, column])
     close = np.clip((s - share) / (1 - share), 0, 1)[:, None]
     openings = np.broadcast_to(opening, (len(FINGERS),))
-    for columns, opening in zip(_finger_columns(), openings):
+    for columns, opening in zip(finger_columns(), openings):
         first, grasp = window[0, columns], window[-1, columns]
         direction = grasp - first
         norm = np.linalg.norm(direction)

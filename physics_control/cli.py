@@ -43,9 +43,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--grip-floor", type=float, default=None, metavar="WEIGHTS",
                         help="least normal force per contact patch in object weights "
                              "(default physics_control.episode.GRIP_FLOOR; 0: the paper's QP)")
+    parser.add_argument("--grip-total", type=float, default=None, metavar="WEIGHTS",
+                        help="least normal force the squeezing patches share, in object weights "
+                             "(default physics_control.episode.GRIP_TOTAL; 0: the floor alone)")
     parser.add_argument("--friction-margin", type=float, default=None, metavar="FRACTION",
                         help="the QP's friction as a fraction of the object's "
                              "(default physics_control.episode.FRICTION_MARGIN)")
+    parser.add_argument("--press", type=float, default=None, metavar="M",
+                        help="depth the planned contact fingers are pressed into the object "
+                             "after closing (default physics_control.press.PRESS_M; 0: the "
+                             "plan's grasp pose)")
     parser.add_argument("--tests", default="lift,hold6,balls,pulses,mass,friction",
                         help=f"comma-separated, of {','.join(TESTS)}")
     parser.add_argument("--fallback", type=int, default=0, metavar="N",
@@ -156,7 +163,8 @@ def _gains(object_gains: list[float] | None) -> dict[str, tuple[float, float]]:
 
 
 def _qp_options(args: argparse.Namespace) -> dict[str, float]:
-    options = {"grip_floor": args.grip_floor, "friction_margin": args.friction_margin}
+    options = {"grip_floor": args.grip_floor, "friction_margin": args.friction_margin,
+               "press": args.press, "grip_total": args.grip_total}
     return {k: v for k, v in options.items() if v is not None}
 
 

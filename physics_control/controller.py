@@ -235,14 +235,22 @@ def grasp_torques_reference(forces: np.ndarray, torsion: np.ndarray, points: np.
 
 
 @njit(cache=True, nogil=True)
-def _patch_limits_kernel(normals, gravity, floor, transverse, mu, sloped_mu, sloped, floors, mus):
-    """Each patch's grip floor (``floor`` where it squeezes across gravity, else 0) and friction
-    (``sloped_mu`` where it presses along gravity, else ``mu``)."""
+def _patch_limits_kernel(active, normals, gravity, floor, total, transverse, mu, sloped_mu, sloped,
+                         floors, mus):
+    """Each patch's grip floor (where it squeezes across gravity: ``floor``, raised so that the
+    active squeezing patches share at least ``total``; else 0) and friction (``sloped_mu`` where
+    it presses along gravity, else ``mu``)."""
     g = max(np.sqrt(gravity[0] ** 2 + gravity[1] ** 2 + gravity[2] ** 2), 1e-9)
+    squeezing = 0
     for k in range(normals.shape[0]):
         along = normals[k, 0] * gravity[0] + normals[k, 1] * gravity[1] + normals[k, 2] * gravity[2]
-        floors[k] = floor if abs(along) < transverse * g else 0.0
+        floors[k] = 1.0 if abs(along) < transverse * g else 0.0
+        if active[k] and floors[k] > 0:
+            squeezing += 1
         mus[k] = sloped_mu if along > sloped * g else mu
+    share = max(floor, total / squeezing) if squeezing > 0 else floor
+    for k in range(normals.shape[0]):
+        floors[k] *= share
 
 
 class GraspController:
@@ -253,7 +261,7 @@ class GraspController:
 
     def __init__(self, mode: str, dt: float, mu: float, object_size: float, slots: int,
                  table: dict[str, tuple[float, float]] = CONTROL_GAINS,
-                 min_normal: float = 0.0, gain_scale: float = 1.0,
+                 min_normal: float = 0.0, min_total: float = 0.0, gain_scale: float = 1.0,
                  sloped_mu: float | None = None,
                  torsion_radius: float | np.ndarray = TORSION_RADIUS) -> None:
         if mode not in MODES:
@@ -265,7 +273,8 @@ class GraspController:
         self.object_gains = tuple(gain_scale * g for g in
                                   table["object_translate"] + table["object_rotate"])
         self._object_gains = np.array(self.object_gains)
-        self.min_normal = min_normal
+        #: each squeezing patch's least normal force, and the least their sum (N)
+        self.min_normal, self.min_total = min_normal, min_total
         #: the friction the QP uses on sloped patches (None: ``mu`` on every patch)
         self.mu, self.sloped_mu = mu, mu if sloped_mu is None else sloped_mu
         self.qp = (ContactForceQP(slots, mu, object_size, torsion_radius=torsion_radius,
@@ -281,14 +290,18 @@ class GraspController:
         """tau_active by stable PD with the last :meth:`set_mass_matrix`."""
         return stable_pd_factored(q, qd, q_ref, qd_ref, self._factor, self.kp, self.kd, self.dt)
 
-    def limits(self, normals: np.ndarray, gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def limits(self, active: np.ndarray, normals: np.ndarray,
+               gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each patch's grip floor and friction in the QP. The floor applies to patches that
         squeeze across gravity (|n . g^| < 0.7): pressing harder on top of the object or under
-        it only loads the other contacts. The friction is ``sloped_mu`` where the patch presses
-        along gravity (n . g^ > 0.2), the margin's ``mu`` elsewhere."""
+        it only loads the other contacts; it is ``min_normal``, or more where few patches
+        squeeze, so that the ``active`` ones press ``min_total`` together (a two-finger pinch
+        needs the normal force for the pads' torsion and sloped faces' friction; a whole-hand
+        grip spreads it). The friction is ``sloped_mu`` where the patch presses along gravity
+        (n . g^ > 0.2), the margin's ``mu`` elsewhere."""
         floors, mus = np.empty(len(normals)), np.empty(len(normals))
-        _patch_limits_kernel(normals, gravity, self.min_normal, _TRANSVERSE, self.mu,
-                             self.sloped_mu, _SLOPED, floors, mus)
+        _patch_limits_kernel(active, normals, gravity, self.min_normal, self.min_total,
+                             _TRANSVERSE, self.mu, self.sloped_mu, _SLOPED, floors, mus)
         return floors, mus
 
     def contact_forces(self, active: np.ndarray, points_rel: np.ndarray, normals: np.ndarray,
@@ -300,5 +313,5 @@ class GraspController:
         _virtual_wrench_kernel(ref, now, mass, inertia, self._object_gains, wrench)
         wrench[:3] -= mass * gravity
         self.last_qp = self.qp.solve(active, points_rel, normals, wrench[:3], wrench[3:],
-                                     *self.limits(normals, gravity))
+                                     *self.limits(active, normals, gravity))
         return self.last_qp

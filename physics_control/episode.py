@@ -19,6 +19,7 @@ from grasp_synthesis.objects import GraspObject
 
 from .approach import guarded_closing
 from .controller import CONTROL_GAINS, GraspController, grasp_torques
+from .press import PRESS_M, pressed_grip
 from .reference import Reference, reanchored
 from .world import GRAVITY, SimWorld
 
@@ -38,6 +39,9 @@ QP_EVERY = 1
 FRICTION_MARGIN = 0.5
 #: the QP's least normal force of each contact patch, in object weights (0: the paper's QP)
 GRIP_FLOOR = 1.0
+#: the least normal force the squeezing patches share, in object weights (their floors rise
+#: above GRIP_FLOOR where fewer than this many squeeze)
+GRIP_TOTAL = 6.0
 #: a perturbation: called before each step with (world, step index)
 Event = Callable[[SimWorld, int], None]
 
@@ -102,18 +106,22 @@ class Episode:
     def __init__(self, reference: Reference, obj: GraspObject, mode: str = "full",
                  friction_margin: float = FRICTION_MARGIN, grip_floor: float = GRIP_FLOOR,
                  table: dict[str, tuple[float, float]] = CONTROL_GAINS,
-                 settle: bool = True, guard: bool = True) -> None:
+                 settle: bool = True, guard: bool = True, press: float = PRESS_M,
+                 grip_total: float = GRIP_TOTAL) -> None:
         self.world = SimWorld(obj, reference.mount, reference.object_pose[0], dt=reference.dt)
         self.world.reset_hand(reference.q[0])
         if settle:
             reference = _on_rest(reference, self.world.settle_object(reference.q[0]))
         if guard:
             reference = guarded_closing(self.world, reference)
+        if press > 0:
+            reference = pressed_grip(self.world, reference, press)
         self.reference = reference
         size = float(np.linalg.norm(obj.extents)) / 2
         self.controller = GraspController(
             mode, reference.dt, obj.friction * friction_margin, size, len(self.world.links),
-            table=table, min_normal=grip_floor * obj.mass * GRAVITY, gain_scale=obj.friction,
+            table=table, min_normal=grip_floor * obj.mass * GRAVITY,
+            min_total=grip_total * obj.mass * GRAVITY, gain_scale=obj.friction,
             sloped_mu=obj.friction, torsion_radius=self.world.torsion_radii)
         self.chain = self.world.chain_mask()
         self.planned = tuple(self.world.link_bones.index(b) for b in reference.contact_bones)

@@ -22,8 +22,9 @@ from grasp_synthesis.plan import FPS, GraspPlan
 
 from .contact_qp import TORSION_RADIUS, cone_edges
 from .controller import CONTROL_GAINS
-from .episode import FRICTION_MARGIN, GRIP_FLOOR, Episode, EpisodeResult, Event
+from .episode import FRICTION_MARGIN, GRIP_FLOOR, GRIP_TOTAL, Episode, EpisodeResult, Event
 from .options import TESTS
+from .press import PRESS_M
 from .reference import build_reference
 from .world import GRAVITY, SimWorld
 
@@ -185,6 +186,8 @@ class Evaluator:
     table: dict[str, tuple[float, float]] = field(default_factory=lambda: dict(CONTROL_GAINS))
     friction_margin: float = FRICTION_MARGIN
     grip_floor: float = GRIP_FLOOR
+    press: float = PRESS_M
+    grip_total: float = GRIP_TOTAL
     dt: float = 1e-3
     progress: Callable[[str], None] | None = None
     on_world: Callable[[SimWorld, str], None] | None = None
@@ -199,7 +202,8 @@ class Evaluator:
             reference=None, label: str = "") -> dict:
         obj = self.plan.object if obj is None else obj
         episode = Episode(self.reference if reference is None else reference, obj, self.mode,
-                          self.friction_margin, self.grip_floor, self.table)
+                          self.friction_margin, self.grip_floor, self.table, press=self.press,
+                          grip_total=self.grip_total)
         try:
             result = episode.run(events)
             if self.on_world is not None and label:
@@ -278,6 +282,7 @@ def evaluate(plan: GraspPlan, mode: str = "full", tests: tuple[str, ...] = TESTS
     report: dict = {"object": obj.spec, "grip": plan.grip, "controller": mode,
                     "object_gains": ev.table["object_translate"] + ev.table["object_rotate"],
                     "friction_margin": ev.friction_margin, "grip_floor": ev.grip_floor,
+                    "press_m": ev.press, "grip_total": ev.grip_total,
                     "mass_kg": obj.mass, "friction": obj.friction, "tests": {}}
     for test in tests:
         report["tests"][test] = getattr(ev, "lift_test" if test == "lift" else test)()

@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from grasp_synthesis.objects import parse_object_spec
-from physics_control.approach import (PREGRASP_SHARE, _early_touch, _finger_columns,
+from physics_control.approach import (PREGRASP_SHARE, _early_touch, finger_columns,
                                       approach_then_close, guarded_closing, via_pregrasp)
 from physics_control.episode import Episode
 from physics_control.evaluation import lift_plan
@@ -31,7 +31,7 @@ def test_the_palm_arrives_first_and_the_fingers_open_then_close() -> None:
     np.testing.assert_array_equal(out[:51], q[:51])
     np.testing.assert_allclose(out[150:], q[150:], atol=1e-12)
     np.testing.assert_allclose(out[100:151, :6], np.repeat(q[150:151, :6], 51, 0))
-    for columns in _finger_columns():
+    for columns in finger_columns():
         closing = q[150, columns] - q[50, columns]
         # at the palm's arrival each finger is further open along its own closing direction
         assert (out[100, columns] - q[50, columns]) @ closing < 0

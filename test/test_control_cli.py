@@ -76,7 +76,7 @@ def test_fallback_tries_the_next_ranked_grips_and_reports_both_figures(monkeypat
     monkeypatch.setattr(synthesis, "synthesize", synthesize)
     monkeypatch.setattr(evaluation, "evaluate", evaluate)
     args = argparse.Namespace(fallback=3, controller="full", object_gains=None, grip_floor=None,
-                              friction_margin=None)
+                              friction_margin=None, press=None, grip_total=None)
     failed = SimpleNamespace(object="cube", grip="pinch")
     tried = cli._fallback(failed, args)
     assert [t["grip"] for t in tried] == ["tripod", "hook", "disk"]  # stops at the first hold

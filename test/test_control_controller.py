@@ -137,3 +137,22 @@ def test_stable_pd_reuses_its_factor() -> None:
     qdd = np.linalg.solve(mass + 1e-3 * np.diag(kd), b)
     assert np.allclose(stable_pd_factored(q, qd, q_ref, qd_ref, factor, kp, kd, 1e-3),
                        b - 1e-3 * kd * qdd)
+
+
+def test_few_squeezing_patches_share_the_grip_total() -> None:
+    from physics_control.controller import GraspController
+
+    ctl = GraspController("full", 1e-3, 0.4, 0.05, 4, min_normal=1.0, min_total=6.0,
+                          sloped_mu=0.8)
+    gravity = np.array([0.0, 0.0, -9.81])
+    # two side patches squeeze across gravity, one presses down on the top (no floor there)
+    normals = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
+    pinch = np.array([True, True, True, False])
+    floors, mus = ctl.limits(pinch, normals, gravity)
+    np.testing.assert_allclose(floors, [3.0, 3.0, 0.0, 3.0])
+    np.testing.assert_allclose(mus, [0.4, 0.4, 0.8, 0.4])
+    # many squeezing patches: each keeps the per-patch floor
+    many = GraspController("full", 1e-3, 0.4, 0.05, 8, min_normal=1.0, min_total=6.0)
+    sides = np.tile([[1.0, 0, 0], [-1.0, 0, 0]], (4, 1))
+    floors, _ = many.limits(np.ones(8, bool), sides, gravity)
+    np.testing.assert_allclose(floors, np.ones(8))
