@@ -207,11 +207,20 @@ def test_mesh_rasterizer_renders_each_pose_as_render_does():
         for name in ("depth_mm", "triangle_id", "vertex_id"):
             np.testing.assert_array_equal(getattr(result, name), getattr(expected, name))
         np.testing.assert_array_equal(rasterizer.render_depth(vertices), expected.depth_mm)
+        crop, (row0, col0) = rasterizer.render_depth_crop(vertices)
+        assert 0 < crop.size < expected.depth_mm.size
+        rows, cols = np.nonzero(expected.depth_mm)
+        assert rows.min() >= row0 and rows.max() < row0 + crop.shape[0]
+        assert cols.min() >= col0 and cols.max() < col0 + crop.shape[1]
+        np.testing.assert_array_equal(
+            crop, expected.depth_mm[row0:row0 + crop.shape[0], col0:col0 + crop.shape[1]])
     with pytest.raises(ValueError, match="the mesh has 642 vertices, got 641"):
         rasterizer.render(vertices[:-1])
     vertices[5, 1] = np.inf
     with pytest.raises(ValueError, match="vertices must be finite"):
         rasterizer.render_depth(vertices)
+    with pytest.raises(ValueError, match="vertices must be finite"):
+        rasterizer.render_depth_crop(vertices)
 
 
 def test_vertex_id_is_the_corner_with_the_largest_barycentric_weight():

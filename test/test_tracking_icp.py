@@ -142,9 +142,26 @@ def test_depth_error_matches_reference(scene):
         expected = reference.depth_error(rendered, seg.depth_mm, seg.mask, 50.0)
         assert icp.depth_error(q, seg) == pytest.approx(expected, rel=1e-6)
     assert icp.depth_error(frame.pose, seg) < icp.depth_error(_perturbed(frame.pose, 4, 3.0), seg)
-    value, count = kernels.depth_error(np.zeros((4, 4), np.float32), np.zeros((4, 4), np.float32),
-                                       np.zeros((4, 4), bool), 50.0)
+    value, count = kernels.depth_error(np.zeros((2, 2), np.float32), 1, 1,
+                                       np.zeros((4, 4), np.float32), np.zeros((4, 4), bool),
+                                       np.array([0, 4, 0, 4]), 50.0)
     assert value == np.inf and count == 0
+
+
+def test_depth_error_of_a_crop_is_that_of_the_whole_image():
+    """The crop's pixels are compared where they are; the hand pixels outside it count as
+    misses: the same E_d and union as the full image."""
+    rng = np.random.default_rng(5)
+    observed = np.where(rng.random((12, 16)) < 0.2, 0.0, rng.uniform(200, 400, (12, 16))).astype(np.float32)
+    hand = np.zeros((12, 16), bool)
+    hand[2:9, 3:14] = rng.random((7, 11)) < 0.7
+    full = np.zeros((12, 16), np.float32)
+    full[4:11, 6:10] = rng.uniform(200, 400, (7, 4))
+    expected = kernels.depth_error(full, 0, 0, observed, hand, np.array([0, 12, 0, 16]), 50.0)
+    crop = kernels.depth_error(full[4:11, 6:10].copy(), 4, 6, observed, hand,
+                               np.array([2, 9, 3, 14]), 50.0)
+    assert crop == expected and expected[1] > 0
+    assert expected[0] == pytest.approx(reference.depth_error(full, observed, hand, 50.0))
 
 
 def test_empty_observation_is_not_tracked(scene):

@@ -75,19 +75,28 @@ class MeshRasterizer:
 
     def render(self, vertices: np.ndarray) -> RenderResult:
         """Depth (mm), triangle-id and vertex-id buffers of the mesh at these vertices."""
-        depth, tri, vid = self._render(vertices, True)
+        depth, tri, vid, _ = self._render(vertices, True, False)
         return RenderResult(depth_mm=depth, triangle_id=tri, vertex_id=vid)
 
     def render_depth(self, vertices: np.ndarray) -> np.ndarray:
         """Only the depth image: ``(h, w)`` float32 millimetres, 0 where empty."""
-        return self._render(vertices, False)[0]
+        return self._render(vertices, False, False)[0]
 
-    def _render(self, vertices: np.ndarray, with_ids: bool):
+    def render_depth_crop(self, vertices: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
+        """The depth image cropped to the pixels the vertices can cover (the image box of the
+        vertices in front of the near plane): ``(hc, wc)`` float32 mm and the image row and
+        column of its first pixel. Pixel for pixel ``render_depth``'s, at a fraction of the
+        memory for a hand that covers a fraction of the image."""
+        depth, _, _, origin = self._render(vertices, False, True)
+        return depth, origin
+
+    def _render(self, vertices: np.ndarray, with_ids: bool, crop: bool):
         vertices = validated_vertices(vertices, self.n_vertices, check_finite=False)
-        depth, tri, vid, finite = _render(vertices, self.faces, *self._intrinsics, with_ids)
+        depth, tri, vid, row0, col0, finite = _render(vertices, self.faces, *self._intrinsics,
+                                                      with_ids, crop)
         if not finite:
             raise ValueError("vertices must be finite")
-        return depth, tri, vid
+        return depth, tri, vid, (int(row0), int(col0))
 
 
 def render(
@@ -163,14 +172,14 @@ def validated_vertices(vertices: np.ndarray, n_vertices: int,
 
 
 def validated_faces(faces: np.ndarray, n_vertices: int) -> np.ndarray:
-    """C-contiguous int64 (m, 3) faces indexing ``n_vertices`` vertices, our own read-only copy,
+    """C-contiguous int32 (m, 3) faces indexing ``n_vertices`` vertices, our own read-only copy,
     or ValueError."""
     faces = np.asarray(faces)
     if faces.ndim != 2 or faces.shape[1] != 3:
         raise ValueError(f"faces must have shape (m, 3), got {faces.shape}")
     if faces.size and not np.issubdtype(faces.dtype, np.integer):
         raise ValueError(f"faces must be integer indices, got dtype {faces.dtype}")
-    faces = np.array(faces, dtype=np.int64, order="C")
+    faces = np.array(faces, dtype=np.int32, order="C")
     if faces.size and (faces.min() < 0 or faces.max() >= n_vertices):
         raise ValueError(
             f"face indices must be in [0, {n_vertices}), got [{faces.min()}, {faces.max()}]"
@@ -223,19 +232,40 @@ def _heaviest_corner(a, b, c, weight_a, weight_b, weight_c):
     return c if weight_c > best_weight else best
 
 
+@numba.njit(cache=True, inline="always")
+def _pixel_box(projected, width, height):
+    """(row0, row1, col0, col1): the image's pixel centres within the box of the usable
+    projected vertices (empty when none is usable)."""
+    u_lo, u_hi, v_lo, v_hi = np.inf, -np.inf, np.inf, -np.inf
+    for k in range(projected.shape[0]):
+        if projected[k, 3] != 0.0:
+            u_lo, u_hi = min(u_lo, projected[k, 0]), max(u_hi, projected[k, 0])
+            v_lo, v_hi = min(v_lo, projected[k, 1]), max(v_hi, projected[k, 1])
+    if not u_lo <= u_hi:
+        return 0, 0, 0, 0
+    c0, c1 = max(int(np.ceil(u_lo)), 0), min(int(np.floor(u_hi)), width - 1) + 1
+    r0, r1 = max(int(np.ceil(v_lo)), 0), min(int(np.floor(v_hi)), height - 1) + 1
+    if c0 >= c1 or r0 >= r1:
+        return 0, 0, 0, 0
+    return r0, r1, c0, c1
+
+
 @numba.njit(cache=True, fastmath=False, nogil=True)
-def _render(vertices, faces, fx, fy, cx, cy, width, height, near, with_ids):
+def _render(vertices, faces, fx, fy, cx, cy, width, height, near, with_ids, crop):
     """Depth (h, w) float32 mm (0 = empty) and, if asked, triangle and vertex ids (h, w) int32
-    (-1 = empty; (0, 0) arrays when not asked); and False (nothing drawn) when a vertex
-    coordinate is not finite."""
+    (-1 = empty; (0, 0) arrays when not asked), the image row and column of their first pixel
+    (0, 0 unless ``crop``: then the buffers cover only ``_pixel_box``); and False (nothing
+    drawn) when a vertex coordinate is not finite."""
     projected, finite = _project(vertices, fx, fy, cx, cy, near)
-    inv_depth = np.zeros((height, width), dtype=np.float32)  # 1/z, m^-1: ample precision
-    depth = np.zeros((height, width), dtype=np.float32)
-    id_shape = (height, width) if with_ids else (0, 0)
+    r0, r1, c0, c1 = _pixel_box(projected, width, height) if crop and finite else (0, height, 0, width)
+    h, w = r1 - r0, c1 - c0
+    inv_depth = np.zeros((h, w), dtype=np.float32)  # 1/z, m^-1: ample precision
+    depth = np.zeros((h, w), dtype=np.float32)
+    id_shape = (h, w) if with_ids else (0, 0)
     tri = np.full(id_shape, -1, dtype=np.int32)
     vid = np.full(id_shape, -1, dtype=np.int32)
     if not finite:
-        return depth, tri, vid, False
+        return depth, tri, vid, r0, c0, False
     for t in range(faces.shape[0]):
         a, b, c = faces[t, 0], faces[t, 1], faces[t, 2]
         ua, va = projected[a, 0], projected[a, 1]
@@ -276,12 +306,13 @@ def _render(vertices, faces, fx, fy, cx, cy, width, height, near, with_ids):
                 if w_a < 0.0 or w_b < 0.0 or w_c < 0.0:
                     continue
                 inv_z = np.float32(p_u * i + row_inv_z)
-                if inv_z > inv_depth[j, i]:
+                jb, ib = j - r0, i - c0
+                if inv_z > inv_depth[jb, ib]:
                     # Every buffer is written when the pixel is won (overdraw is rare on a
                     # hand, so this beats a second pass over the image).
-                    inv_depth[j, i] = inv_z
-                    depth[j, i] = np.float32(1000.0) / inv_z
+                    inv_depth[jb, ib] = inv_z
+                    depth[jb, ib] = np.float32(1000.0) / inv_z
                     if with_ids:
-                        tri[j, i] = t
-                        vid[j, i] = _heaviest_corner(a, b, c, w_a * iza, w_b * izb, w_c * izc)
-    return depth, tri, vid, True
+                        tri[jb, ib] = t
+                        vid[jb, ib] = _heaviest_corner(a, b, c, w_a * iza, w_b * izb, w_c * izc)
+    return depth, tri, vid, r0, c0, True

@@ -149,14 +149,14 @@ class ArticulatedICP:
         hand = subject.rest_vertices()[:, 0] >= config.wrist_cut_m
         #: the hand's vertex ids (the forearm stub cut off) and the faces among them
         self.vertex_ids = np.flatnonzero(hand)
-        self.faces = np.ascontiguousarray(faces[hand[faces].all(axis=1)], dtype=np.int64)
+        self.faces = np.ascontiguousarray(faces[hand[faces].all(axis=1)], dtype=np.int32)
         self._max_step = np.repeat(np.asarray(config.max_step, dtype=float), (3, 3, 21))
         # what the fused kernels need of the subject: the 27-DoF chain and the skinning
         self._chain = subject.chain(POSE_27.size)
         self._local = np.ascontiguousarray(subject.local, dtype=float)
-        self._bones = np.ascontiguousarray(subject.model.skin_bones, dtype=np.int64)
+        self._bones = np.ascontiguousarray(subject.model.skin_bones, dtype=np.int32)
         self._weights = np.ascontiguousarray(subject.model.skin_weights, dtype=float)
-        self._model_faces = np.ascontiguousarray(subject.model.faces, dtype=np.int64)
+        self._model_faces = np.ascontiguousarray(subject.model.faces, dtype=np.int32)
         self._groups = kernels.vertex_dof_groups(self._bones, self._weights, self._chain._kinds,
                                                  self._chain._bone_chain)
         chain = self._chain
@@ -300,8 +300,9 @@ class ArticulatedICP:
     def depth_error(self, q: np.ndarray, observation: Segmentation) -> float:
         """E_d of Eq. II.19 (mm): the rendered hand against the observed frame."""
         vertices = kernels.skin_vertices(POSE_27.check(q), *self._model_args[:-1], self._face_vertices)
-        rendered = self._rasterizer.render_depth(vertices)
-        return float(kernels.depth_error(rendered, observation.depth_mm, observation.mask,
+        rendered, (row0, col0) = self._rasterizer.render_depth_crop(vertices)
+        return float(kernels.depth_error(rendered, row0, col0, observation.depth_mm,
+                                         observation.mask, _mask_box(observation),
                                          float(self.config.depth_clamp_mm))[0])
 
     # -- the whole refinement ---------------------------------------------------------------------
@@ -323,3 +324,10 @@ class ArticulatedICP:
             error, n_iter = np.inf, 0
         return ICPResult(q, error, bool(error < self.config.success_threshold_mm), n_iter,
                          timer.totals)
+
+
+def _mask_box(observation: Segmentation) -> np.ndarray:
+    """(r0, r1, c0, c1) holding every pixel of the segmented hand: the silhouette's box (the
+    hand is cut from the silhouette's blob, which its box holds)."""
+    (r0, c0), (hb, wb) = observation.silhouette.origin, observation.silhouette.nearest.shape[1:]
+    return np.array([r0, r0 + hb, c0, c0 + wb], dtype=np.int64)

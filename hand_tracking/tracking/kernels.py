@@ -266,20 +266,26 @@ def squared_residuals(match, points, vertices, normals, w_point, w_plane):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def depth_error(rendered, observed, hand_mask, clamp):
+def depth_error(rendered, row0, col0, observed, hand_mask, mask_box, clamp):
     """Eq. II.19's E_d: mean clamped |rendered - observed| (mm) over the union of silhouettes.
 
-    rendered : (h, w) float32 mm of the model (0 = empty); observed : (h, w) float32 mm of the
-    input (0 = invalid); hand_mask : (h, w) bool, the segmented hand. A pixel of the model's
+    rendered : (hc, wc) float32 mm of the model (0 = empty), the image crop whose first pixel is
+    (row0, col0) (``MeshRasterizer.render_depth_crop``; nothing is rendered outside it);
+    observed : (h, w) float32 mm of the input (0 = invalid); hand_mask : (h, w) bool, the
+    segmented hand, every True pixel inside mask_box (r0, r1, c0, c1). A pixel of the model's
     silhouette is compared with whatever the camera saw there (so the forearm cut away by the
     segmentation still matches; nothing valid counts ``clamp``); a hand pixel the model misses
     counts ``clamp``. Returns (E_d, number of union pixels); E_d is inf for an empty union.
     """
+    hc, wc = rendered.shape
+    r_lo, r_hi = min(row0, mask_box[0]), max(row0 + hc, mask_box[1])
+    c_lo, c_hi = min(col0, mask_box[2]), max(col0 + wc, mask_box[3])
     total = 0.0
     count = 0
-    for r in range(rendered.shape[0]):
-        for c in range(rendered.shape[1]):
-            zr = rendered[r, c]
+    for r in range(r_lo, r_hi):
+        for c in range(c_lo, c_hi):
+            rr, cc = r - row0, c - col0
+            zr = rendered[rr, cc] if 0 <= rr < hc and 0 <= cc < wc else np.float32(0.0)
             if zr > 0.0:
                 zo = observed[r, c]
                 total += min(abs(zr - zo), clamp) if zo > 0.0 else clamp

@@ -190,7 +190,7 @@ def _silhouette(mask: np.ndarray, rows: np.ndarray, cols: np.ndarray, margin: in
     shape = mask.shape
     r0, c0 = max(rows.min() - margin, 0), max(cols.min() - margin, 0)
     r1, c1 = min(rows.max() + margin + 1, shape[0]), min(cols.max() + margin + 1, shape[1])
-    nearest = np.empty((2, r1 - r0, c1 - c0), dtype=np.int32)
+    nearest = np.empty((2, r1 - r0, c1 - c0), dtype=np.int16)
     _nearest_feature_kernel(np.ascontiguousarray(mask[r0:r1, c0:c1]), nearest)
     nearest[0] += r0
     nearest[1] += c0
