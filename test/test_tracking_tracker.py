@@ -9,7 +9,7 @@ import threadpoolctl  # installed with scikit-learn
 from hand_tracking.synth.depth_camera import SyntheticDepthCamera
 from hand_tracking.evaluation.run import evaluate
 from hand_tracking.evaluation.takes import synthetic_take
-from hand_tracking.tracking.init import initial_poses
+from hand_tracking.tracking.init import initial_poses, wrist_thickness
 from hand_tracking.tracking.segmentation import segment_hand
 from hand_tracking.tracking.tracker import BAD_FRAME, NO_HAND, HandTracker, TrackerConfig
 
@@ -36,7 +36,7 @@ def test_follows_finger_sweep():
 
 def test_init_from_the_cloud(take):
     frame = take.frame(0)
-    poses = initial_poses(segment_hand(frame.depth_mm, take.camera), take.hand)
+    poses = initial_poses(segment_hand(frame.depth_mm, take.camera), wrist_thickness(take.hand))
     assert len(poses) == 2
     truth = take.hand.bone_transforms(frame.pose)[0]
     palm = take.hand.bone_transforms(poses[0])[0]

@@ -32,26 +32,31 @@ def wrist_thickness(subject: SubjectHand) -> float:
     return float(np.ptp(rest[near, 2])) if near.any() else 0.03
 
 
-def initial_poses(observation: Segmentation, subject: SubjectHand) -> list[np.ndarray]:
-    """Pose hypotheses (27,) for the segmented hand: palm towards, then away from, the camera.
+def initial_poses(observation: Segmentation, wrist_thickness_m: float) -> list[np.ndarray]:
+    """Pose hypotheses (27,) for the segmented hand: palm towards, then away from, the camera
+    (``wrist_thickness_m``: the subject's, ``wrist_thickness``; computed once per subject, it
+    poses the whole mesh).
 
     Empty for an empty segmentation.
     """
     if observation.empty or not np.all(np.isfinite(observation.axis)):
         return []
     x = observation.axis / np.linalg.norm(observation.axis)
-    centred = observation.points - observation.points.mean(axis=0)
-    centred -= np.outer(centred @ x, x)  # across the long axis: none left along x
-    _, _, vt = np.linalg.svd(centred, full_matrices=False)
-    normal = vt[1] - (vt[1] @ x) * x  # least variance across: the palm's normal
+    points = observation.points
+    mean = points.mean(axis=0)
+    across = np.eye(3) - np.outer(x, x)  # the covariance across the long axis: none left along x
+    covariance = across @ (points.T @ points / len(points) - np.outer(mean, mean)) @ across
+    _, vectors = np.linalg.eigh(covariance)  # ascending: ~0 (along x), the palm's normal, its width
+    normal = vectors[:, 1] - (vectors[:, 1] @ x) * x  # least variance across: the palm's normal
     normal /= np.linalg.norm(normal)
     ray = observation.wrist / np.linalg.norm(observation.wrist)
-    root = observation.wrist + 0.5 * wrist_thickness(subject) * ray
+    root = observation.wrist + 0.5 * wrist_thickness_m * ray
     palm_facing = normal if normal @ ray > 0 else -normal  # the back of the hand (z) away
+    frames = [np.stack([x, np.cross(z, x), z], axis=1) for z in (palm_facing, -palm_facing)]
     poses = []
-    for z in (palm_facing, -palm_facing):
+    for rotvec in Rotation.from_matrix(np.stack(frames)).as_rotvec():
         q = np.zeros(POSE_27.size)
         q[:3] = root
-        q[3:6] = Rotation.from_matrix(np.stack([x, np.cross(z, x), z], axis=1)).as_rotvec()
+        q[3:6] = rotvec
         poses.append(q)
     return poses

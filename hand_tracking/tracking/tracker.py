@@ -27,7 +27,7 @@ from hand_tracking.model.model import SubjectHand
 from hand_tracking.model.skeleton import POSE_27
 from hand_tracking.render.camera import PinholeCamera
 from hand_tracking.tracking.icp import STAGES, ArticulatedICP, ICPConfig, ICPResult
-from hand_tracking.tracking.init import hand_length, initial_poses
+from hand_tracking.tracking.init import hand_length, initial_poses, wrist_thickness
 from hand_tracking.tracking.segmentation import (Segmentation, SegmentationConfig, WristHint,
                                                  segment_hand)
 
@@ -97,6 +97,7 @@ class HandTracker:
         self.segmentation = dataclasses.replace(config.segmentation,
                                                 hand_length_m=hand_length(subject))
         self.icp = ArticulatedICP(subject, camera, faces, config.icp)
+        self._wrist_thickness = wrist_thickness(subject)
         self._pool = None
         if config.workers > 1:
             single_threaded_blas()
@@ -133,7 +134,7 @@ class HandTracker:
         """The poses to refine this frame: previous, from the cloud, extra (each (27,))."""
         pool = [] if self._last_pose is None else [self._last_pose]
         if not self._last_tracked or self.config.init_candidates_when_tracked:
-            pool += initial_poses(observation, self.subject)
+            pool += initial_poses(observation, self._wrist_thickness)
         return pool + [POSE_27.check(q, "extra candidate").copy() for q in extra_candidates]
 
     def track(self, depth_mm: np.ndarray, extra_candidates: Sequence[np.ndarray] = ()) -> TrackResult:
