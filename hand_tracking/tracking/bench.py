@@ -3,13 +3,15 @@
 On the frames of a synthetic take, with the ground-truth wrist for the forearm cut, it times the
 segmentation (preprocess) and the ICP of 1 and of ``candidates`` poses (the ground truth
 perturbed, as a tracker's candidates are near the answer) x ``iterations`` iterations, the
-candidates refined by a pool of ``workers`` threads. The naive baseline in the same run
-replaces the projective window search by a k-d tree (scipy cKDTree) of the camera-facing
-vertices, rebuilt every iteration.
+candidates refined by a pool of ``workers`` threads; and ``HandTracker.track`` end to end, as
+the hand_tracker node calls it (frame check, segmentation at the previous wrist, the candidate
+pool, refinement, choice). The naive baseline in the same run replaces the projective window
+search by a k-d tree (scipy cKDTree) of the camera-facing vertices, rebuilt every iteration.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import threading
 import time
@@ -21,7 +23,7 @@ from hand_tracking.synth.depth_camera import SyntheticDepthCamera
 from hand_tracking.tracking.icp import STAGES, ArticulatedICP, ICPConfig
 from hand_tracking.tracking.reference import kdtree_correspondences
 from hand_tracking.tracking.segmentation import WristHint, segment_hand
-from hand_tracking.tracking.tracker import single_threaded_blas
+from hand_tracking.tracking.tracker import HandTracker, TrackerConfig, single_threaded_blas
 
 #: spread of the benchmark's candidate poses around the truth (m, rad, rad; 1 sigma)
 _SPREAD = np.concatenate([np.full(3, 0.004), np.full(3, 0.04), np.full(21, 0.08)])
@@ -96,9 +98,31 @@ def run_tracker_benchmark(sequence: str = "asl_poses", subject_seed: int = 101, 
     finally:
         if pool is not None:
             pool.shutdown()
+    out["tracker"] = _tracker_frames(camera, frame_list, candidates, iterations, workers, config)
     if baseline:
         out["baseline"] = _correspondence_baseline(icp, frame_list, observations)
     return out
+
+
+def _tracker_frames(camera: SyntheticDepthCamera, frames, candidates: int, iterations: int,
+                    workers: int, config: ICPConfig) -> dict:
+    """``HandTracker.track`` frame by frame after a first frame started from the truth. Its pool
+    is the previous pose and the two from the cloud; perturbed-truth extra candidates (what a
+    regressor adds) fill it up to ``candidates``. Median frame time, fps, pool size and the
+    fraction of frames tracked."""
+    rng = np.random.default_rng(1)
+    tracker_config = TrackerConfig(icp=dataclasses.replace(config, iterations=iterations),
+                                   workers=workers)
+    with HandTracker(camera.hand, camera.camera, camera.model.faces, tracker_config) as tracker:
+        tracker.track(frames[0].depth_mm, [frames[0].pose])
+        results = []
+        for frame in frames[1:]:
+            extra = [frame.pose + rng.normal(0.0, _SPREAD) for _ in range(max(candidates - 3, 0))]
+            results.append(tracker.track(frame.depth_mm, extra))
+    frame_ms = float(np.median([r.timings_ms["total"] for r in results]))
+    return {"frame_ms": frame_ms, "fps": 1e3 / frame_ms,
+            "candidates": float(np.median([r.candidates for r in results])),
+            "tracked": float(np.mean([r.tracked for r in results]))}
 
 
 def _timed_refine(icp: ArticulatedICP, q: np.ndarray, observation, q_prev: np.ndarray,
@@ -141,6 +165,10 @@ def format_table(result: dict) -> str:
     lines += [f"fps {k}: {v:.1f} (frame {result['frame_wall_ms'][k]:.2f} ms)"
               + (f", from CPU time {result['cpu_fps'][k]:.1f}" if k in result.get("cpu_fps", {}) else "")
               for k, v in result["fps"].items()]
+    if "tracker" in result:
+        t = result["tracker"]
+        lines.append(f"HandTracker.track end to end: {t['fps']:.1f} fps (frame {t['frame_ms']:.2f} ms, "
+                     f"{t['candidates']:g} candidates, {100 * t['tracked']:.0f} % of frames tracked)")
     if "baseline" in result:
         b = result["baseline"]
         lines.append(f"correspondences: window {b['window_search_ms']:.3f} ms, k-d tree {b['kdtree_ms']:.3f} ms")
