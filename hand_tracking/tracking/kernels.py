@@ -71,9 +71,9 @@ def correspond(points, pixels, data_normals, vertices, normals, candidates, fx, 
     facing vertices.
     """
     m = candidates.shape[0]
-    face_v = np.empty(m, dtype=np.int64)  # the facing candidates in order, and their pixels
-    face_r = np.empty(m, dtype=np.int64)
-    face_c = np.empty(m, dtype=np.int64)
+    face_v = np.empty(m, dtype=np.int32)  # the facing candidates in order, and their pixels
+    face_r = np.empty(m, dtype=np.int32)
+    face_c = np.empty(m, dtype=np.int32)
     r_lo, r_hi, c_lo, c_hi = height, -1, width, -1
     n_facing = 0
     for k in range(m):
@@ -94,22 +94,22 @@ def correspond(points, pixels, data_normals, vertices, normals, candidates, fx, 
         return 0
     bw = c_hi - c_lo + 1
     n_cells = (r_hi - r_lo + 1) * bw
-    start = np.zeros(n_cells + 1, dtype=np.int64)
+    # counting sort by cell: start[b] .. start[b + 1] will hold cell b's vertices in order
+    start = np.zeros(n_cells + 1, dtype=np.int32)
     for k in range(n_facing):
-        start[(face_r[k] - r_lo) * bw + face_c[k] - c_lo + 1] += 1
-    for b in range(n_cells):
+        start[(face_r[k] - r_lo) * bw + face_c[k] - c_lo] += 1
+    for b in range(n_cells):  # start[b] = the end of cell b's run
         start[b + 1] += start[b]
-    fill = start[:-1].copy()
-    order = np.empty(n_facing, dtype=np.int64)
+    order = np.empty(n_facing, dtype=np.int32)
     packed = np.empty((6, n_facing))  # position and normal of the bucketed vertices, in order
-    for k in range(n_facing):
+    for k in range(n_facing - 1, -1, -1):  # backwards, so each cell keeps the vertices' order
         b = (face_r[k] - r_lo) * bw + face_c[k] - c_lo
-        v = face_v[k]
-        order[fill[b]] = v
+        start[b] -= 1  # ends up at the start of cell b's run
+        s, v = start[b], face_v[k]
+        order[s] = v
         for a in range(3):
-            packed[a, fill[b]] = vertices[v, a]
-            packed[3 + a, fill[b]] = normals[v, a]
-        fill[b] += 1
+            packed[a, s] = vertices[v, a]
+            packed[3 + a, s] = normals[v, a]
     for i in range(points.shape[0]):
         pr, pc = pixels[i, 0], pixels[i, 1]
         px, py, pz = points[i, 0], points[i, 1], points[i, 2]
@@ -589,7 +589,7 @@ def iteration_system(q, q_ref, lower, upper, points, pixels, data_normals, verti
     correspond(points, pixels, data_normals, vertices, normals, candidates, fx, fy, cx, cy,
                height, width, half_window, max_dist2, min_cos, match, dist2)
     n, d = vertices.shape[0], q.shape[0]
-    sil_weight, sil_target = np.zeros(n), np.zeros((n, 3))
+    sil_weight, sil_target = np.zeros(n), np.empty((n, 3))  # targets read where weight > 0 only
     if w_sil > 0.0:
         silhouette_targets(vertices, normals, candidates, fx, fy, cx, cy, height, width, sil_mask,
                            sil_nearest, sil_row0, sil_col0, sil_weight, sil_target)
