@@ -58,34 +58,59 @@ def _accumulate_normals(vertices, faces, normals):
         normals[c, 2] += nz
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def correspond(points, pixels, data_normals, vertices, normals, candidates, fx, fy, cx, cy,
-               height, width, half_window, max_dist2, min_cos, match, dist2):
-    """Data-to-model correspondences over the camera-facing vertices (Eq. II.22).
-
-    The facing candidates (normal . viewing ray < 0: visible and occluded alike) are bucketed by
-    the pixel they project to; each data point i at pixel ``pixels[i]`` takes the nearest (3D)
-    bucketed vertex within the ``(2 half_window + 1)^2`` window whose normal agrees with the data
-    normal (cosine >= ``min_cos``) and that lies within ``sqrt(max_dist2)``. Writes the vertex
-    id (-1: none) to ``match[i]`` and its squared distance to ``dist2[i]``; returns the number of
-    facing vertices.
-    """
+@numba.njit(cache=True, inline="always")
+def _facing_pixels(vertices, normals, candidates, fx, fy, cx, cy, height, width):
+    """The camera-facing candidates (normal . viewing ray < 0: visible and occluded alike), in
+    order, and the pixel each projects to (row, column; -1 or height / width when outside the
+    image): three int32 arrays, what ``correspond`` and ``silhouette_targets`` both start from."""
     m = candidates.shape[0]
-    face_v = np.empty(m, dtype=np.int32)  # the facing candidates in order, and their pixels
+    face_v = np.empty(m, dtype=np.int32)
     face_r = np.empty(m, dtype=np.int32)
     face_c = np.empty(m, dtype=np.int32)
-    r_lo, r_hi, c_lo, c_hi = height, -1, width, -1
-    n_facing = 0
+    n = 0
     for k in range(m):
         v = candidates[k]
         x, y, z = vertices[v, 0], vertices[v, 1], vertices[v, 2]
         if z <= 0.0 or normals[v, 0] * x + normals[v, 1] * y + normals[v, 2] * z >= 0.0:
             continue
-        c = int(np.floor(fx * x / z + cx + 0.5))
-        r = int(np.floor(fy * y / z + cy + 0.5))
+        face_v[n] = v
+        face_r[n] = min(max(np.floor(fy * y / z + cy + 0.5), -1.0), height)
+        face_c[n] = min(max(np.floor(fx * x / z + cx + 0.5), -1.0), width)
+        n += 1
+    return face_v[:n], face_r[:n], face_c[:n]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def correspond(points, pixels, data_normals, vertices, normals, candidates, fx, fy, cx, cy,
+               height, width, half_window, max_dist2, min_cos, match, dist2):
+    """``_correspond_facing`` of the camera-facing candidates (``_facing_pixels``)."""
+    face_v, face_r, face_c = _facing_pixels(vertices, normals, candidates, fx, fy, cx, cy,
+                                            height, width)
+    return _correspond_facing(points, pixels, data_normals, vertices, normals, face_v, face_r,
+                              face_c, height, width, half_window, max_dist2, min_cos, match,
+                              dist2)
+
+
+@numba.njit(cache=True, inline="always")
+def _correspond_facing(points, pixels, data_normals, vertices, normals, face_v, face_r, face_c,
+                       height, width, half_window, max_dist2, min_cos, match, dist2):
+    """Data-to-model correspondences over the camera-facing vertices (Eq. II.22).
+
+    The facing vertices ``face_v`` inside the image are bucketed by the pixel they project to
+    (``face_r``, ``face_c``); each data point i at pixel ``pixels[i]`` takes the nearest (3D)
+    bucketed vertex within the ``(2 half_window + 1)^2`` window whose normal agrees with the data
+    normal (cosine >= ``min_cos``) and that lies within ``sqrt(max_dist2)``. Writes the vertex
+    id (-1: none) to ``match[i]`` and its squared distance to ``dist2[i]``; returns the number of
+    facing vertices inside the image.
+    """
+    inside = np.empty(face_v.shape[0], dtype=np.int32)  # the facing vertices in the image
+    r_lo, r_hi, c_lo, c_hi = height, -1, width, -1
+    n_facing = 0
+    for k in range(face_v.shape[0]):
+        r, c = face_r[k], face_c[k]
         if r < 0 or r >= height or c < 0 or c >= width:
             continue
-        face_v[n_facing], face_r[n_facing], face_c[n_facing] = v, r, c
+        inside[n_facing] = k
         r_lo, r_hi, c_lo, c_hi = min(r_lo, r), max(r_hi, r), min(c_lo, c), max(c_hi, c)
         n_facing += 1
     match[:] = -1
@@ -97,15 +122,16 @@ def correspond(points, pixels, data_normals, vertices, normals, candidates, fx, 
     # counting sort by cell: start[b] .. start[b + 1] will hold cell b's vertices in order
     start = np.zeros(n_cells + 1, dtype=np.int32)
     for k in range(n_facing):
-        start[(face_r[k] - r_lo) * bw + face_c[k] - c_lo] += 1
+        start[(face_r[inside[k]] - r_lo) * bw + face_c[inside[k]] - c_lo] += 1
     for b in range(n_cells):  # start[b] = the end of cell b's run
         start[b + 1] += start[b]
     order = np.empty(n_facing, dtype=np.int32)
     packed = np.empty((6, n_facing))  # position and normal of the bucketed vertices, in order
     for k in range(n_facing - 1, -1, -1):  # backwards, so each cell keeps the vertices' order
-        b = (face_r[k] - r_lo) * bw + face_c[k] - c_lo
+        f = inside[k]
+        b = (face_r[f] - r_lo) * bw + face_c[f] - c_lo
         start[b] -= 1  # ends up at the start of cell b's run
-        s, v = start[b], face_v[k]
+        s, v = start[b], face_v[f]
         order[s] = v
         for a in range(3):
             packed[a, s] = vertices[v, a]
@@ -215,33 +241,40 @@ def symmetrize(jtj):
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def silhouette_targets(vertices, normals, candidates, fx, fy, cx, cy, height, width, silhouette,
                        nearest, row0, col0, weight_sum, point_sum):
-    """Targets of the 2D silhouette term: every camera-facing candidate vertex that projects
-    outside the observed hand silhouette is pulled, at its own depth, to the nearest silhouette
-    pixel. (The facing vertices of a closed mesh cover its whole projected silhouette, as the
-    others do: taking both would count every part of it twice at twice the cost.)
+    """``_silhouette_facing`` of the camera-facing candidates (``_facing_pixels``); the
+    candidates' weight_sum is reset first."""
+    for k in range(candidates.shape[0]):
+        weight_sum[candidates[k]] = 0.0
+    face_v, face_r, face_c = _facing_pixels(vertices, normals, candidates, fx, fy, cx, cy,
+                                            height, width)
+    return _silhouette_facing(vertices, face_v, face_r, face_c, fx, fy, cx, cy, height, width,
+                              silhouette, nearest, row0, col0, weight_sum, point_sum)
+
+
+@numba.njit(cache=True, inline="always")
+def _silhouette_facing(vertices, face_v, face_r, face_c, fx, fy, cx, cy, height, width,
+                       silhouette, nearest, row0, col0, weight_sum, point_sum):
+    """Targets of the 2D silhouette term: every camera-facing vertex (``face_v`` at pixels
+    ``face_r``, ``face_c``) that projects outside the observed hand silhouette is pulled, at its
+    own depth, to the nearest silhouette pixel. (The facing vertices of a closed mesh cover its
+    whole projected silhouette, as the others do: taking both would count every part of it twice
+    at twice the cost.)
 
     nearest : (2, hb, wb) row and column of the silhouette pixel nearest to each pixel of the
     box starting at (row0, col0) (pixels outside the box use the box's nearest edge pixel).
-    Sets weight_sum[j] = 1 and point_sum[j] = target for those vertices (0 for the others) and
-    returns their ids.
+    Sets weight_sum[j] = 1 and point_sum[j] = target for those vertices and returns their ids.
     """
     hb, wb = nearest.shape[1], nearest.shape[2]
     count = 0
-    ids = np.empty(candidates.shape[0], dtype=np.int64)
-    for k in range(candidates.shape[0]):
-        v = candidates[k]
-        weight_sum[v] = 0.0
-        z = vertices[v, 2]
-        if z <= 0.0 or (normals[v, 0] * vertices[v, 0] + normals[v, 1] * vertices[v, 1]
-                        + normals[v, 2] * z >= 0.0):
-            continue
-        c = int(np.floor(fx * vertices[v, 0] / z + cx + 0.5))
-        r = int(np.floor(fy * vertices[v, 1] / z + cy + 0.5))
+    ids = np.empty(face_v.shape[0], dtype=np.int64)
+    for k in range(face_v.shape[0]):
+        v, r, c = face_v[k], face_r[k], face_c[k]
         if 0 <= r < height and 0 <= c < width and silhouette[r, c]:
             continue
         rb = min(max(r - row0, 0), hb - 1)
         cb = min(max(c - col0, 0), wb - 1)
         tr, tc = nearest[0, rb, cb], nearest[1, rb, cb]
+        z = vertices[v, 2]
         weight_sum[v] = 1.0
         point_sum[v, 0] = (tc - cx) / fx * z
         point_sum[v, 1] = (tr - cy) / fy * z
@@ -583,16 +616,19 @@ def iteration_system(q, q_ref, lower, upper, points, pixels, data_normals, verti
                      kinds, axes, w_axes, w_orig, order, group_start, group_cols, group_size,
                      carried, w_point, w_plane, w_sil, data_scale, w_smooth, w_limit):
     """One iteration's Gauss-Newton system (A, B) in one call: ``correspond``,
-    ``silhouette_targets`` (when w_sil > 0) and ``gauss_newton_system``, as
-    ``ArticulatedICP.correspondences`` and ``normal_equations`` do one after the other."""
+    ``silhouette_targets`` (when w_sil > 0; both from one ``_facing_pixels``) and
+    ``gauss_newton_system``, as ``ArticulatedICP.correspondences`` and ``normal_equations`` do
+    one after the other."""
     match, dist2 = np.empty(points.shape[0], dtype=np.int64), np.empty(points.shape[0])
-    correspond(points, pixels, data_normals, vertices, normals, candidates, fx, fy, cx, cy,
-               height, width, half_window, max_dist2, min_cos, match, dist2)
+    face_v, face_r, face_c = _facing_pixels(vertices, normals, candidates, fx, fy, cx, cy,
+                                            height, width)
+    _correspond_facing(points, pixels, data_normals, vertices, normals, face_v, face_r, face_c,
+                       height, width, half_window, max_dist2, min_cos, match, dist2)
     n, d = vertices.shape[0], q.shape[0]
     sil_weight, sil_target = np.zeros(n), np.empty((n, 3))  # targets read where weight > 0 only
     if w_sil > 0.0:
-        silhouette_targets(vertices, normals, candidates, fx, fy, cx, cy, height, width, sil_mask,
-                           sil_nearest, sil_row0, sil_col0, sil_weight, sil_target)
+        _silhouette_facing(vertices, face_v, face_r, face_c, fx, fy, cx, cy, height, width,
+                           sil_mask, sil_nearest, sil_row0, sil_col0, sil_weight, sil_target)
     a, b = np.empty((d, d)), np.empty(d)
     gauss_newton_system(q, q_ref, lower, upper, match, points, vertices, normals, local, bones,
                         weights, rot, trans, kinds, axes, w_axes, w_orig, order, group_start,
