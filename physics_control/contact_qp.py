@@ -18,6 +18,7 @@ A's wrench-map values, q, and the bounds (patches not in contact are bounded to 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,14 @@ from numba import njit
 import scipy.sparse as sp
 
 _INF = 1e30  # OSQP's infinity
+#: OSQP's iteration bound once warm: a solve that refreshed the wrench map takes 24-100
+#: iterations (0.5-1.2 ms in the loop), the others 3-6; cut at 45 the few slow ones end within
+#: ~0.3 ms alone (0.5-0.8 ms in the loop) and the next step's warm start carries on from their
+#: iterate (README, Speed). The first solve starts cold and gets COLD_MAX_ITER.
+MAX_ITER, COLD_MAX_ITER = 45, 400
+#: a solve stopped by MAX_ITER counts as solved if its primal residual (N, N m) is this small
+MAX_ITER_RESIDUAL = 0.01
+_SOLVED, _SOLVED_INACCURATE, _MAX_ITER_REACHED = 1, 2, 7  # OSQP 1.x status values
 #: lever (m) of a patch's torsional friction: |l_k| <= TORSION_RADIUS x normal force (a soft
 #: finger pad; the simulation gives the hand the same spinning friction)
 TORSION_RADIUS = 0.005
@@ -83,9 +92,10 @@ class ContactForceQP:
         # per warm solve over a recorded lift, net forces within 3 mN (README, Speed)
         self._solver.setup(self._P, np.zeros(self._n), self._A, self._lower, self._upper,
                            verbose=False, warm_starting=True, polishing=False, eps_abs=1e-4,
-                           eps_rel=1e-4, max_iter=400, adaptive_rho=True, check_termination=3,
-                           check_dualgap=False)
+                           eps_rel=1e-4, max_iter=COLD_MAX_ITER, adaptive_rho=True,
+                           check_termination=3, check_dualgap=False)
         self._ext = self._solver._solver
+        self._warm = False  # a solve has succeeded: later ones start from its iterate
         self._q = np.zeros(self._n)
         self._active = np.zeros(slots, bool)
         self._mus = np.full(slots, mu)
@@ -199,25 +209,28 @@ class ContactForceQP:
         refresh, new_floors = _prepare(active, points, normals, mus, floors, self.mu,
                                        self._active, self._points, self._normals, self._mus,
                                        normal_rows, self.refresh_distance**2,
-                                       np.cos(self.refresh_angle))
+                                       math.cos(self.refresh_angle), target_force, target_torque,
+                                       self._q_weights, self._w.start, self._q)
         if refresh:
             self._refresh(active, points, normals, mus)
             self.refreshes += 1
         if new_floors:
             self._lower[self._normal_rows] = floors
             self._ext.update_data_vec(q=None, l=self._lower, u=None)
-        w = self._w.start
-        np.multiply(target_force, self._q_weights[:3], out=self._q[w:w + 3])
-        np.multiply(target_torque, self._q_weights[3:], out=self._q[w + 3:w + 6])
         # the extension's solver object: osqp.OSQP's wrappers around these two calls rebuild
         # an info namespace and warn on every solve, costing more than the solve itself
         self._ext.update_data_vec(q=self._q, l=None, u=None)
         self._ext.solve()
         info = self._ext.info
-        solved = info.status_val in (1, 2)  # solved, solved inaccurate
+        solved = (info.status_val in (_SOLVED, _SOLVED_INACCURATE)
+                  or (info.status_val == _MAX_ITER_REACHED
+                      and info.prim_res <= MAX_ITER_RESIDUAL))
         forces, torsion = np.zeros((self.slots, 3)), np.zeros(self.slots)
         if solved:
             _forces(self._ext.solution.x, self._gens, active, forces, torsion)
+            if not self._warm:
+                self._solver.update_settings(max_iter=MAX_ITER)
+                self._warm = True
         return QPSolution(forces, torsion, bool(solved), int(info.iter))
 
     #: a patch moving (m) or turning (rad) more than this since the last refresh refreshes A
@@ -226,16 +239,10 @@ class ContactForceQP:
 
     def _refresh(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray,
                  mus: np.ndarray) -> None:
-        k, m = self.slots, self.edges
-        gens = cone_edges(normals, mus, m)
-        p = np.broadcast_to(points[:, None, :], gens.shape)
-        moments = np.stack([p[..., 1] * gens[..., 2] - p[..., 2] * gens[..., 1],
-                            p[..., 2] * gens[..., 0] - p[..., 0] * gens[..., 2],
-                            p[..., 0] * gens[..., 1] - p[..., 1] * gens[..., 0]], axis=-1)
-        self._triplets[: k * m * 6] = -np.concatenate([gens, moments], axis=2).reshape(-1)
-        self._triplets[k * m * 6: self._n_wrench] = -normals.reshape(-1)
-        share = 1.0 / np.sqrt(1 + mus**2)  # n . e_i of the patch's generators
-        self._triplets[self._share_at] = share[:, None] * self._share_scale
+        m = self.edges
+        gens = np.empty((self.slots, m, 3))
+        _wrench_map(normals, points, mus, self._share_at, self._share_scale, gens,
+                    self._triplets)
         P_x = None
         if (mus != self._mus).any():
             grams = _grams(mus, m)[:, self._upper_pairs[0], self._upper_pairs[1]]
@@ -251,6 +258,43 @@ class ContactForceQP:
         self._mus = mus.copy()
 
 
+@njit(cache=True, nogil=True)
+def _wrench_map(normals, points, mus, share_at, share_scale, gens, triplets):
+    """In place: the pyramids' generators (slots, edges, 3) as :func:`cone_edges` makes them,
+    and A's wrench-map triplets (-[e_i; p x e_i] per generator, -n per torsion) and normal
+    shares (n . e_i = 1 / sqrt(1 + mu^2), scaled): one pass instead of a dozen numpy temporaries
+    (the refresh's Python cost was 0.1-0.2 ms, on top of OSQP's refactorisation)."""
+    slots, edges = gens.shape[0], gens.shape[1]
+    for k in range(slots):
+        n0, n1, n2 = normals[k, 0], normals[k, 1], normals[k, 2]
+        if abs(n0) < 0.9:  # cross with x (else y) for a tangent
+            t1 = (0.0, n2, -n1)
+        else:
+            t1 = (-n2, 0.0, n0)
+        norm = np.sqrt(t1[0] ** 2 + t1[1] ** 2 + t1[2] ** 2)
+        t1 = (t1[0] / norm, t1[1] / norm, t1[2] / norm)
+        t2 = (n1 * t1[2] - n2 * t1[1], n2 * t1[0] - n0 * t1[2], n0 * t1[1] - n1 * t1[0])
+        mu = mus[k]
+        scale = 1.0 / np.sqrt(1 + mu ** 2)
+        px, py, pz = points[k, 0], points[k, 1], points[k, 2]
+        for i in range(edges):
+            angle = 2 * np.pi * i / edges
+            c, s = np.cos(angle), np.sin(angle)
+            gx = (n0 + mu * (c * t1[0] + s * t2[0])) * scale
+            gy = (n1 + mu * (c * t1[1] + s * t2[1])) * scale
+            gz = (n2 + mu * (c * t1[2] + s * t2[2])) * scale
+            gens[k, i, 0], gens[k, i, 1], gens[k, i, 2] = gx, gy, gz
+            at = (k * edges + i) * 6
+            triplets[at], triplets[at + 1], triplets[at + 2] = -gx, -gy, -gz
+            triplets[at + 3] = -(py * gz - pz * gy)
+            triplets[at + 4] = -(pz * gx - px * gz)
+            triplets[at + 5] = -(px * gy - py * gx)
+        at = slots * edges * 6 + 3 * k
+        triplets[at], triplets[at + 1], triplets[at + 2] = -n0, -n1, -n2
+        for j in range(share_at.shape[1]):
+            triplets[share_at[k, j]] = scale * share_scale[k, j]
+
+
 def _grams(mus: np.ndarray, edges: int) -> np.ndarray:
     """(k, edges, edges) Gram matrices e_i . e_j of the pyramids' generators (one per mu)."""
     gens = cone_edges(np.tile([0.0, 0, 1], (len(mus), 1)), mus, edges)
@@ -259,10 +303,14 @@ def _grams(mus: np.ndarray, edges: int) -> np.ndarray:
 
 @njit(cache=True, nogil=True)
 def _prepare(active, points, normals, mus, floors, mu, last_active, last_points, last_normals,
-             last_mus, last_floors, distance2, cos_angle):
-    """In place: patches out of contact get the normal +z, ``mu`` and no floor. Returns
+             last_mus, last_floors, distance2, cos_angle, force, torque, weights, w, q):
+    """In place: patches out of contact get the normal +z, ``mu`` and no floor; q's wrench
+    entries (from ``w`` on) become -2 alpha times the target ``force`` and ``torque``. Returns
     (refresh: the active set or a friction changed, or an active patch moved or turned too far
     since the last refresh; the floors changed)."""
+    for c in range(3):
+        q[w + c] = force[c] * weights[c]
+        q[w + 3 + c] = torque[c] * weights[3 + c]
     refresh = new_floors = False
     for k in range(active.shape[0]):
         if not active[k]:

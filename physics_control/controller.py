@@ -50,6 +50,11 @@ CONTROL_GAINS: dict[str, tuple[float, float]] = {
 #: friction coefficient instead of the margin (pyramid faces, tops of rounded objects)
 _SLOPED = 0.2
 _TRANSVERSE = 0.7  # |cos| between a patch normal and gravity below which it squeezes across
+#: hysteresis of the sloped test (n . g^ > _SLOPED to switch to the full friction, < _SLOPED -
+#: _SLOPED_BAND back): a patch whose normal hovers at the threshold switched its friction every
+#: step or two, and every switch rebuilt the QP's matrices (30 of 45 refreshes in the fixture's
+#: lift, each 0.5-1 ms; README, Speed)
+_SLOPED_BAND = 0.05
 _JOINT_RANK = {"tm": 1, "mcp": 1, "pip": 2, "dip": 3, "ip": 3}
 
 
@@ -236,10 +241,11 @@ def grasp_torques_reference(forces: np.ndarray, torsion: np.ndarray, points: np.
 
 @njit(cache=True, nogil=True)
 def _patch_limits_kernel(active, normals, gravity, floor, total, transverse, mu, sloped_mu, sloped,
-                         floors, mus):
+                         band, was_sloped, floors, mus):
     """Each patch's grip floor (where it squeezes across gravity: ``floor``, raised so that the
     active squeezing patches share at least ``total``; else 0) and friction (``sloped_mu`` where
-    it presses along gravity, else ``mu``)."""
+    it presses along gravity, else ``mu``). ``was_sloped`` (in place; -1 unknown, 0, 1): an
+    active patch keeps its last verdict within ``band`` below the threshold."""
     g = max(np.sqrt(gravity[0] ** 2 + gravity[1] ** 2 + gravity[2] ** 2), 1e-9)
     squeezing = 0
     for k in range(normals.shape[0]):
@@ -247,7 +253,11 @@ def _patch_limits_kernel(active, normals, gravity, floor, total, transverse, mu,
         floors[k] = 1.0 if abs(along) < transverse * g else 0.0
         if active[k] and floors[k] > 0:
             squeezing += 1
-        mus[k] = sloped_mu if along > sloped * g else mu
+        above = along > sloped * g
+        if active[k] and was_sloped[k] == 1 and along > (sloped - band) * g:
+            above = True
+        was_sloped[k] = (1 if above else 0) if active[k] else -1
+        mus[k] = sloped_mu if above else mu
     share = max(floor, total / squeezing) if squeezing > 0 else floor
     for k in range(normals.shape[0]):
         floors[k] *= share
@@ -280,6 +290,8 @@ class GraspController:
         self.qp = (ContactForceQP(slots, mu, object_size, torsion_radius=torsion_radius,
                                   min_normal=min_normal) if mode == "full" else None)
         self.last_qp: QPSolution | None = None
+        #: each patch's last sloped verdict (-1: none yet), for :meth:`limits`' hysteresis
+        self._was_sloped = np.full(slots, -1, dtype=np.int8)
 
     def set_mass_matrix(self, mass_matrix: np.ndarray) -> None:
         """M(q) for stable PD's damping, kept (as its factor) until the next call."""
@@ -289,6 +301,12 @@ class GraspController:
                qd_ref: np.ndarray) -> np.ndarray:
         """tau_active by stable PD with the last :meth:`set_mass_matrix`."""
         return stable_pd_factored(q, qd, q_ref, qd_ref, self._factor, self.kp, self.kd, self.dt)
+
+    def _sloped_verdicts(self, patches: int) -> np.ndarray:
+        """The kept sloped verdicts (in place for the kernels), afresh if the count changed."""
+        if len(self._was_sloped) != patches:
+            self._was_sloped = np.full(patches, -1, dtype=np.int8)
+        return self._was_sloped
 
     def limits(self, active: np.ndarray, normals: np.ndarray,
                gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -301,7 +319,8 @@ class GraspController:
         (n . g^ > 0.2), the margin's ``mu`` elsewhere."""
         floors, mus = np.empty(len(normals)), np.empty(len(normals))
         _patch_limits_kernel(active, normals, gravity, self.min_normal, self.min_total,
-                             _TRANSVERSE, self.mu, self.sloped_mu, _SLOPED, floors, mus)
+                             _TRANSVERSE, self.mu, self.sloped_mu, _SLOPED, _SLOPED_BAND,
+                             self._sloped_verdicts(len(normals)), floors, mus)
         return floors, mus
 
     def contact_forces(self, active: np.ndarray, points_rel: np.ndarray, normals: np.ndarray,
@@ -309,9 +328,23 @@ class GraspController:
                        gravity: np.ndarray) -> QPSolution:
         """The QP's forces for the patches (COPs relative to the COM) realising Eq. III.22
         (``ref``, ``now``, ``inertia`` as for :func:`virtual_wrench`)."""
-        wrench = np.empty(6)
-        _virtual_wrench_kernel(ref, now, mass, inertia, self._object_gains, wrench)
-        wrench[:3] -= mass * gravity
+        wrench, floors, mus = np.empty(6), np.empty(len(normals)), np.empty(len(normals))
+        _qp_targets_kernel(ref, now, mass, inertia, self._object_gains, gravity, active, normals,
+                           self.min_normal, self.min_total, _TRANSVERSE, self.mu, self.sloped_mu,
+                           _SLOPED, _SLOPED_BAND, self._sloped_verdicts(len(normals)), wrench,
+                           floors, mus)
         self.last_qp = self.qp.solve(active, points_rel, normals, wrench[:3], wrench[3:],
-                                     *self.limits(active, normals, gravity))
+                                     floors, mus)
         return self.last_qp
+
+
+@njit(cache=True, nogil=True)
+def _qp_targets_kernel(ref, now, mass, inertia, gains, gravity, active, normals, floor, total,
+                       transverse, mu, sloped_mu, sloped, band, was_sloped, wrench, floors, mus):
+    """The QP's inputs in one call (each numba call from Python costs ~2 us): the net wrench
+    the contacts must give (f_v - m g, tau_v) and :meth:`GraspController.limits`."""
+    _virtual_wrench_kernel(ref, now, mass, inertia, gains, wrench)
+    for c in range(3):
+        wrench[c] -= mass * gravity[c]
+    _patch_limits_kernel(active, normals, gravity, floor, total, transverse, mu, sloped_mu,
+                         sloped, band, was_sloped, floors, mus)

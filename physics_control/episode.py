@@ -35,6 +35,9 @@ _DROPPED = 0.3
 
 #: steps between contact-force QPs (their forces are applied through J^T f until the next)
 QP_EVERY = 1
+#: steps between closest-point queries of a planned contact link that does not touch (its
+#: patch is kept in between: 5 us a query, 2.3 such links a step in the fixture's lift)
+NEAR_EVERY = 4
 #: the QP's friction coefficient as a fraction of the object's: a margin against slip
 FRICTION_MARGIN = 0.5
 #: the QP's least normal force of each contact patch, in object weights (0: the paper's QP)
@@ -183,11 +186,12 @@ class Episode:
                                          t7 - t6)):
                 stage[name] += dt
             if i % record_every == 0 or i == steps - 1:
-                pose = world.object_pose()
+                state = world.object_state_vector()
+                pose = world.object_pose(state)
                 recorded.append(i), poses.append(pose), refs.append(ref.object_pose[i])
                 hands.append(q)
                 forces.append(sum(c[9] for c in world.contact_points()))
-                speed = float(np.linalg.norm(world.object_state().velocity))
+                speed = float(np.linalg.norm(state[7:10]))
                 reason = _divergence(q, qd, tau, speed)
                 if reason:
                     reason = f"diverged at t = {i * ref.dt:.3f} s: {reason}"
@@ -213,7 +217,7 @@ class Episode:
         """((the QP's solution, the patches' points, normals) for step ``i``, or None when
         nothing touches; the clock at the QP's start and end)."""
         world = self.world
-        patches = world.contact_patches(planned=self.planned)
+        patches = world.contact_patches(planned=self.planned, near_every=NEAR_EVERY)
         if not patches.active.any():
             now = clock()
             return None, now, now

@@ -119,6 +119,8 @@ class SimWorld:
         self._link_inertia = np.array([d[2] for d in dynamics])
         self._link_inertia_axes = np.array([d[4] for d in dynamics])
         self._slot = {int(link): k for k, link in enumerate(self.links)}
+        #: planned slots not touching: (calls since the query, its (point, normal) or None)
+        self._near: dict[int, tuple[int, tuple[np.ndarray, np.ndarray] | None]] = {}
         self.body = self._load_object(obj)
         self.com_offset = self._com_offset()
         inverse = np.linalg.inv(self.com_offset)
@@ -183,12 +185,14 @@ class SimWorld:
         velocity, angular = p.getBaseVelocity(self.body, physicsClientId=c)
         return np.array(position + quaternion + velocity + angular)
 
-    def object_pose(self) -> np.ndarray:
-        """The object frame's world pose (7,)."""
-        s = self.object_state()
+    def object_pose(self, state: np.ndarray | None = None) -> np.ndarray:
+        """The object frame's world pose (7,), from :meth:`object_state_vector` (read now
+        unless given)."""
+        state = self.object_state_vector() if state is None else state
+        position, quaternion = state[:3], state[3:7]
         offset_position, offset_quaternion = self._frame_from_com
-        return np.concatenate([s.position + quaternion_matrix(s.quaternion) @ offset_position,
-                               quaternion_multiply(s.quaternion, offset_quaternion)])
+        return np.concatenate([position + quaternion_matrix(quaternion) @ offset_position,
+                               quaternion_multiply(quaternion, offset_quaternion)])
 
     def _read_dynamics(self) -> None:
         info = p.getDynamicsInfo(self.body, -1, physicsClientId=self.client)
@@ -211,10 +215,9 @@ class SimWorld:
     # -- hand -------------------------------------------------------------------------------
     def hand_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint positions and velocities (33,) in URDF_JOINTS order."""
-        states = p.getJointStates(self.hand, self.joints, physicsClientId=self.client)
-        n = len(states)
-        return (np.fromiter((s[0] for s in states), float, n),
-                np.fromiter((s[1] for s in states), float, n))
+        positions, velocities = tuple(zip(*p.getJointStates(self.hand, self.joints,
+                                                            physicsClientId=self.client)))[:2]
+        return np.array(positions), np.array(velocities)
 
     def mass_matrix(self, q: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray:
         """Joint-space inertia M(q) (33, 33) from the joint frames (:meth:`joint_frames` of
@@ -269,10 +272,12 @@ class SimWorld:
         return p.getContactPoints(self.hand, self.body, physicsClientId=self.client)
 
     def contact_patches(self, max_distance: float = 0.002, planned: tuple[int, ...] = (),
-                        reach: float = 0.015) -> "Patches":
+                        reach: float = 0.015, near_every: int = 1) -> "Patches":
         """One patch per hand link touching the object (centre of pressure, inward normal),
         plus the ``planned`` slots (the grip's contact links) that are not touching but lie
-        within ``reach``: their patch is the closest point, so the QP can press them back on."""
+        within ``reach``: their patch is the closest point, so the QP can press them back on.
+        A slot's closest point is queried again only every ``near_every`` calls while it does
+        not touch (kept in between; see :meth:`_closest`)."""
         n = len(self.links)
         rows = [(self._slot[c[3]], c[9], *c[6], *c[7]) for c in self.contact_points()
                 if c[8] <= max_distance]
@@ -282,14 +287,33 @@ class SimWorld:
             _patches(np.array(rows), active, points, normals, force)
         for k in planned:
             if active[k]:
+                self._near.pop(k, None)
                 continue
-            near = p.getClosestPoints(self.hand, self.body, reach, linkIndexA=int(self.links[k]),
-                                      physicsClientId=self.client)
-            if near:
-                closest = min(near, key=lambda c: c[8])
+            closest = self._closest(k, reach, near_every)
+            if closest is not None:
                 active[k] = True
-                points[k], normals[k] = closest[6], -np.asarray(closest[7])
+                points[k], normals[k] = closest
         return Patches(active, points, normals, force)
+
+    def _closest(self, k: int, reach: float,
+                 every: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """Collision link k's closest point on the object within ``reach`` and the inward
+        normal there (None: nothing within reach), from pybullet's query every ``every``
+        calls and kept in between: a query costs 5 us a link, a link not touching moves
+        < 0.1 mm a step, and the QP reuses its wrench map until a patch moved 1 mm."""
+        age, cached = self._near.get(k, (every, None))
+        if age < every:
+            self._near[k] = (age + 1, cached)
+            return cached
+        near = p.getClosestPoints(self.hand, self.body, reach, linkIndexA=int(self.links[k]),
+                                  physicsClientId=self.client)
+        if near:
+            closest = min(near, key=lambda c: c[8])
+            cached = (np.array(closest[6]), -np.array(closest[7]))
+        else:
+            cached = None
+        self._near[k] = (1, cached)
+        return cached
 
     def contact_forces(self) -> np.ndarray:
         """(links, 3) world force each hand link exerts on the object now (normal and friction,
@@ -321,6 +345,7 @@ class SimWorld:
         return self.object_pose()
 
     def reset_hand(self, q: np.ndarray) -> None:
+        self._near.clear()  # the kept closest points are stale once the hand jumps
         for j, value in zip(self.joints, q):
             p.resetJointState(self.hand, j, float(value), 0.0, physicsClientId=self.client)
 

@@ -156,3 +156,24 @@ def test_few_squeezing_patches_share_the_grip_total() -> None:
     sides = np.tile([[1.0, 0, 0], [-1.0, 0, 0]], (4, 1))
     floors, _ = many.limits(np.ones(8, bool), sides, gravity)
     np.testing.assert_allclose(floors, np.ones(8))
+
+
+def test_sloped_friction_keeps_its_verdict_near_the_threshold() -> None:
+    from physics_control.controller import GraspController
+
+    ctl = GraspController("full", 1e-3, 0.4, 0.05, 2, sloped_mu=0.8)
+    gravity = np.array([0.0, 0.0, -9.81])
+
+    def tilted(along: float) -> np.ndarray:  # a unit normal with n . g^ = along
+        return np.array([[np.sqrt(1 - along**2), 0, -along]] * 2)
+
+    both, first = np.array([True, True]), np.array([True, False])
+    assert np.allclose(ctl.limits(both, tilted(0.18), gravity)[1], 0.4)  # below: the margin
+    assert np.allclose(ctl.limits(both, tilted(0.22), gravity)[1], 0.8)  # above: full
+    # back just below the threshold (within the band): the sloped patches stay sloped ...
+    assert np.allclose(ctl.limits(both, tilted(0.18), gravity)[1], 0.8)
+    # ... a patch that left contact and comes back there is judged afresh
+    ctl.limits(first, tilted(0.18), gravity)
+    assert np.allclose(ctl.limits(both, tilted(0.18), gravity)[1], [0.8, 0.4])
+    # past the band: the margin again
+    assert np.allclose(ctl.limits(both, tilted(0.14), gravity)[1], 0.4)

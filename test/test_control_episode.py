@@ -158,3 +158,30 @@ def test_our_mass_matrix_matches_pybullets(plan) -> None:
             assert np.allclose(world.mass_matrix(q), theirs, rtol=1e-5, atol=1e-9)
     finally:
         world.close()
+
+
+def test_a_planned_link_off_the_object_is_queried_every_few_steps(plan) -> None:
+    reference = build_reference(plan)
+    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
+    try:
+        world.reset_hand(reference.q[reference.grasp_start])
+        touching = world.contact_patches().active
+        near = [k for k in range(len(world.links)) if not touching[k]
+                and world._closest(k, 0.05, 1) is not None][0]
+
+        def patch() -> np.ndarray:
+            patches = world.contact_patches(planned=(near,), reach=0.05, near_every=3)
+            assert patches.active[near]
+            return patches.points[near]
+
+        queried = patch()
+        stale = (queried + 0.01, -np.array([0.0, 0, 1]))
+        world._near[near] = (1, stale)  # as if queried one call ago, somewhere else
+        np.testing.assert_allclose(patch(), stale[0])  # kept for near_every calls ...
+        np.testing.assert_allclose(patch(), stale[0])
+        np.testing.assert_allclose(patch(), queried)  # ... then queried again
+        world._near[near] = (1, stale)
+        world.reset_hand(reference.q[reference.grasp_start])  # a jump forgets kept points
+        np.testing.assert_allclose(patch(), queried)
+    finally:
+        world.close()

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from physics_control.contact_qp import ALPHAS, ContactForceQP, cone_edges
+from physics_control.contact_qp import ALPHAS, MAX_ITER, ContactForceQP, cone_edges
 
 MU, LENGTH, SLOTS = 0.6, 0.05, 6
 
@@ -138,7 +138,11 @@ def test_per_patch_friction_matches_a_solver_built_with_it() -> None:
     target = np.array([0.0, 0, 3.0])
     wide = ContactForceQP(SLOTS, 0.2, LENGTH)
     wide.solve(active, points, normals, target, np.zeros(3))  # factorised with mu 0.2 first
-    per_patch = wide.solve(active, points, normals, target, np.zeros(3), mus=np.full(SLOTS, MU))
+    for _ in range(5):  # a solve cut at MAX_ITER: the next warm one carries on from its iterate
+        per_patch = wide.solve(active, points, normals, target, np.zeros(3),
+                               mus=np.full(SLOTS, MU))
+        if per_patch.iterations < MAX_ITER:
+            break
     fresh = ContactForceQP(SLOTS, MU, LENGTH).solve(active, points, normals, target, np.zeros(3))
     assert np.allclose(per_patch.forces, fresh.forces, atol=5e-3)  # OSQP at eps 1e-4
     mixed = np.full(SLOTS, 0.2)
@@ -159,3 +163,33 @@ def test_a_patch_without_a_torsion_lever_carries_no_torsion() -> None:
     solution = ContactForceQP(SLOTS, MU, LENGTH, torsion_radius=radii, min_normal=0.5).solve(
         active, points, normals, target_f, target_t)
     assert solution.solved and abs(solution.torsion[2]) < 1e-4
+
+
+def test_wrench_map_kernel_matches_cone_edges() -> None:
+    from physics_control.contact_qp import _wrench_map
+
+    qp = ContactForceQP(3, 0.5, 0.07)
+    normals = np.array([[0, 0, 1.0], [0.95, 0.312, 0], [0.6, 0.0, 0.8]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    points, mus = np.array([[0.01, -0.02, 0.03], [0.0, 0.04, -0.01], [-0.03, 0, 0]]), np.array([0.5, 0.8, 0.3])
+    gens, triplets = np.empty((3, 4, 3)), qp._triplets.copy()
+    _wrench_map(normals, points, mus, qp._share_at, qp._share_scale, gens, triplets)
+    expected = cone_edges(normals, mus, 4)
+    assert np.allclose(gens, expected)
+    moments = np.cross(points[:, None, :], expected)
+    assert np.allclose(triplets[:72], -np.concatenate([expected, moments], axis=2).reshape(-1))
+    assert np.allclose(triplets[72:81], -normals.reshape(-1))
+    assert np.allclose(triplets[qp._share_at], qp._share_scale / np.sqrt(1 + mus[:, None] ** 2))
+
+
+def test_a_warm_solve_is_cut_at_max_iter_and_still_counts() -> None:
+    """After a large change (every patch's friction 0.2 -> MU) the warm solve stops at
+    MAX_ITER with a small primal residual: solved, its net force near the converged one."""
+    active, points, normals = _grip()
+    target = np.array([0.0, 0, 3.0])
+    qp = ContactForceQP(SLOTS, 0.2, LENGTH)
+    qp.solve(active, points, normals, target, np.zeros(3))  # cold: up to COLD_MAX_ITER
+    cut = qp.solve(active, points, normals, target, np.zeros(3), mus=np.full(SLOTS, MU))
+    fresh = ContactForceQP(SLOTS, MU, LENGTH).solve(active, points, normals, target, np.zeros(3))
+    assert cut.solved and cut.iterations == MAX_ITER < fresh.iterations
+    assert np.allclose(cut.forces.sum(0), fresh.forces.sum(0), atol=0.05)
