@@ -257,7 +257,8 @@ def _render(vertices, faces, fx, fy, cx, cy, width, height, near, with_ids, crop
     (0, 0 unless ``crop``: then the buffers cover only ``_pixel_box``); and False (nothing
     drawn) when a vertex coordinate is not finite."""
     projected, finite = _project(vertices, fx, fy, cx, cy, near)
-    r0, r1, c0, c1 = _pixel_box(projected, width, height) if crop and finite else (0, height, 0, width)
+    whole = (0, height, 0, width)
+    r0, r1, c0, c1 = _pixel_box(projected, width, height) if crop and finite else whole
     h, w = r1 - r0, c1 - c0
     inv_depth = np.zeros((h, w), dtype=np.float32)  # 1/z, m^-1: ample precision
     depth = np.zeros((h, w), dtype=np.float32)
