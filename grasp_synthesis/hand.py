@@ -108,21 +108,35 @@ def with_palm(q: np.ndarray, transform: np.ndarray) -> np.ndarray:
     """Copy of q whose palm frame is ``transform`` (4x4), the rotation vector kept continuous
     with q's own (the equivalent rotation vector nearest to it)."""
     out = np.array(q, dtype=float)
-    rotvec = Rotation.from_matrix(transform[:3, :3]).as_rotvec()
-    angle = np.linalg.norm(rotvec)
-    if angle > 1e-9:
-        axis = rotvec / angle
-        candidates = [axis * (angle + 2 * np.pi * k) for k in (-1, 0, 1)]
-        rotvec = min(candidates, key=lambda r: np.linalg.norm(r - q[PALM_R]))
-    out[PALM_R] = rotvec
+    out[PALM_R] = _nearest_equivalent(Rotation.from_matrix(transform[:3, :3]).as_rotvec(),
+                                      q[PALM_R])
     out[PALM_T] = transform[:3, 3]
     return out
 
 
+def _nearest_equivalent(rotvec: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """The rotation vector of the same rotation as ``rotvec`` (angle +- 2 pi) nearest to
+    ``reference``."""
+    angle = np.linalg.norm(rotvec)
+    if angle <= 1e-9:
+        return rotvec
+    axis = rotvec / angle
+    candidates = [axis * (angle + 2 * np.pi * k) for k in (-1, 0, 1)]
+    return min(candidates, key=lambda r: np.linalg.norm(r - reference))
+
+
 def transform_poses(q: np.ndarray, transform: np.ndarray) -> np.ndarray:
-    """Poses (T, 33) with their palm frames premultiplied by ``transform`` (change of frame)."""
+    """Poses (T, 33) with their palm frames premultiplied by ``transform`` (change of frame),
+    each rotation vector kept continuous with the previous frame's (the first with its own).
+    The rotations are converted in one batch: per frame (:func:`with_palm`) they took 0.17 ms
+    each, 10-20 ms a closing motion."""
     out = np.array(q, dtype=float)
+    if not len(out):
+        return out
+    rotations = transform[:3, :3] @ Rotation.from_rotvec(out[:, PALM_R]).as_matrix()
+    rotvecs = Rotation.from_matrix(rotations).as_rotvec()
+    reference = out[0, PALM_R]
     for t in range(len(out)):
-        reference = out[t - 1] if t else q[t]
-        out[t, :6] = with_palm(reference, transform @ palm_transform(q[t]))[:6]
+        reference = out[t, PALM_R] = _nearest_equivalent(rotvecs[t], reference)
+    out[:, PALM_T] = out[:, PALM_T] @ transform[:3, :3].T + transform[:3, 3]
     return out

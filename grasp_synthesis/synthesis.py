@@ -19,6 +19,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Iterator
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -100,6 +101,7 @@ class _Attempt:
     normals: np.ndarray      # (n, 3) outward surface normals at the contacts, object frame
     energy: float
     reason: str
+    closing_depth_mm: float | None = None  # see Synthesizer.closing_depth_mm, once computed
 
 
 class Synthesizer:
@@ -219,16 +221,43 @@ class Synthesizer:
 
     def close(self, obj: GraspObject, grips: str | tuple[str, ...], weights: Weights = Weights(),
               seed: int = 0, yaw0: float = 0.0, refine: bool = True,
-              candidates: int = CANDIDATES, retry_screened: bool = True) -> _Attempt:
-        """The best acceptable grasp among the ``candidates`` best particles of one swarm over
-        ``grips`` (one grip or several), or the best failure (``reason`` non-empty).
+              candidates: int = CANDIDATES, retry_screened: bool = True,
+              clearest: bool = False) -> _Attempt:
+        """An acceptable grasp among the ``candidates`` best particles of one swarm over
+        ``grips`` (one grip or several, see :meth:`attempts`), or the best failure (``reason``
+        non-empty): the least penetration + contact distance.
+
+        The acceptable grasp is the first one tried, or with ``clearest`` (auto) the one whose
+        closing motion goes least deep into the object or the table (:meth:`closing_depth_mm`;
+        ties, such as several that never penetrate, go to the first tried): the acceptance
+        checks the grasp pose only, and a closing that sweeps a finger through the object
+        pushes it before the grasp (what the physics lifts of the set's candidates showed)."""
+        best, passing = None, []
+        for attempt in self.attempts(obj, grips, weights, seed, yaw0, refine, candidates,
+                                     retry_screened):
+            if not attempt.reason:
+                if not clearest or self.closing_depth_mm(obj, attempt) == 0.0:
+                    return attempt  # nothing later can be clearer
+                passing.append(attempt)
+            elif best is None or _miss(attempt) < _miss(best):
+                best = attempt
+        if passing:
+            return min(passing, key=lambda a: self.closing_depth_mm(obj, a))
+        return best
+
+    def attempts(self, obj: GraspObject, grips: str | tuple[str, ...], weights: Weights = Weights(),
+                 seed: int = 0, yaw0: float = 0.0, refine: bool = True,
+                 candidates: int = CANDIDATES, retry_screened: bool = True) -> Iterator[_Attempt]:
+        """The ``candidates`` best particles of one swarm over ``grips``, each refined by IK and
+        checked (a passing one has an empty ``reason``), lazily, in the order they are tried.
 
         Several grips share the :data:`SWARM` particles: each particle is seeded from its grip's
         GMM prior, keeps its grip and follows the best particle of that grip; the candidates
         are taken best first of each grip in turn (the priors' densities, of different
         dimensions, do not rank grips against each other). A candidate whose contacts fail the
         LP before its IK (:meth:`_holds_before_ik`) waits until the others were tried; without
-        ``retry_screened`` (auto, which has further grips to try) it is not tried at all."""
+        ``retry_screened`` (auto, which has further grips to try) only the best of those is
+        tried, and only if no other candidate was."""
         grips = (grips,) if isinstance(grips, str) else tuple(grips)
         models = [self.models[g] for g in grips]
         field, _ = self.field(obj)
@@ -269,20 +298,19 @@ class Synthesizer:
                 grasp, _yaw_frame(obj, float(x[-1])) @ palm_transform(grasp))
 
         def in_order():
-            """The chosen particles best first, those the LP screen rejects after the rest
-            (without ``retry_screened``: only the best of them, and only if no other was)."""
-            screened = []
+            """The chosen particles best first, those the LP screen rejects after the rest."""
+            screened, tried = [], 0
             for rank in chosen:
                 pose_of = pose(rank)
                 if not refine or self._holds_before_ik(obj, field, grips[owner[rank]], pose_of[3]):
+                    tried += 1
                     yield rank, pose_of
                 else:
                     screened.append((rank, pose_of))
             if not retry_screened:
-                screened = screened[:1] if best is None else []
+                screened = screened[:1] if not tried else []
             yield from screened
 
-        best = None
         for rank, (alpha, gamma, yaw, q_obj) in in_order():
             model, grip = models[owner[rank]], grips[owner[rank]]
             if refine:
@@ -294,13 +322,8 @@ class Synthesizer:
                                      exact=lambda p: exact_signed_distance(obj.mesh, p),
                                      iterations=2, exact_iterations=4)
                 pen, contact, lp, contacts, normals, reason = self._check(obj, field, model, q_obj)
-            attempt = _Attempt(grip, q_obj, yaw, alpha, gamma, pen, contact, lp, contacts,
-                               normals, float(swarm.energies[rank]), reason)
-            if not reason:
-                return attempt
-            if best is None or (pen + contact) < (best.penetration_mm + best.contact_mm):
-                best = attempt
-        return best
+            yield _Attempt(grip, q_obj, yaw, alpha, gamma, pen, contact, lp, contacts,
+                           normals, float(swarm.energies[rank]), reason)
 
     def _holds_before_ik(self, obj, field, grip: str, q_obj: np.ndarray) -> bool:
         """The LP screen of a candidate before its IK: each contact link's skin vertex nearest
@@ -357,7 +380,7 @@ class Synthesizer:
         for grips in [tuple(ranked[:AUTO_GRIPS]), *((g,) for g in ranked[AUTO_GRIPS:])]:
             attempt = self.close(obj, grips, weights, seed, refine=refine,
                                  candidates=AUTO_CANDIDATES if grip == "auto" else CANDIDATES,
-                                 retry_screened=grip != "auto")
+                                 retry_screened=grip != "auto", clearest=grip == "auto")
             if not attempt.reason:
                 break
             failures.append(attempt)
@@ -381,19 +404,8 @@ class Synthesizer:
         """The whole motion around one closing attempt (reaching, closing, manipulation)."""
         world_obj = np.eye(4) if world_obj is None else world_obj
         timings = timings or {}
-        model = self.models[grip]
         canon = _yaw_frame(obj, attempt.yaw)
-        to_canon = np.linalg.inv(canon)
-        # closing: the model's motion, with the IK correction of the grasp faded in
-        closing = model.motion(attempt.alpha, attempt.gamma)
-        closing = transform_poses(closing, canon)
-        delta = attempt.q - closing[-1]
-        ramp = _smoothstep(np.linspace(0, 1, len(closing)))[:, None]
-        closing = closing + ramp * delta
-        closing_canon = transform_poses(closing, to_canon)
-        field, _ = self.field(obj)
-        path_depth = max(0.0, -min(min(float(field(v).min()), float(v[:, 2].min()))
-                                   for v in map(self.hand.vertices, closing[::_PATH_STRIDE])))
+        closing_canon = transform_poses(self.closing_motion(obj, attempt), np.linalg.inv(canon))
         started = time.perf_counter()
         reaching_canon = self.reach(grip, closing_canon)
         reaching_ms = 1000 * (time.perf_counter() - started)
@@ -420,9 +432,30 @@ class Synthesizer:
                         "manipulation": len(q_canon) - 1},
             contacts=attempt.contacts, lp_feasible=attempt.lp.feasible,
             holding_force_n=attempt.lp.total_normal_force,
-            closing_max_penetration_mm=1000 * path_depth,
+            closing_max_penetration_mm=self.closing_depth_mm(obj, attempt),
             max_penetration_mm=attempt.penetration_mm, max_contact_distance_mm=attempt.contact_mm,
             timings_ms={**timings, "reaching": reaching_ms, "manipulation": manipulation_ms})
+
+    def closing_motion(self, obj: GraspObject, attempt: _Attempt, stride: int = 1) -> np.ndarray:
+        """The closing poses (object frame) of an attempt, every ``stride``-th frame and the
+        last: its grip model's motion, with the IK correction of the grasp faded in."""
+        motion = self.models[attempt.grip].motion(attempt.alpha, attempt.gamma)
+        frames = np.union1d(np.arange(0, len(motion), stride), [len(motion) - 1])
+        closing = transform_poses(motion[frames], _yaw_frame(obj, attempt.yaw))
+        ramp = _smoothstep(np.linspace(0, 1, len(motion)))[frames, None]
+        return closing + ramp * (attempt.q - closing[-1])
+
+    def closing_depth_mm(self, obj: GraspObject, attempt: _Attempt) -> float:
+        """The deepest any hand vertex goes into the object (grid distance) or below the table
+        along the attempt's closing motion, every :data:`_PATH_STRIDE` frames and the grasp
+        (mm); kept on the attempt."""
+        if attempt.closing_depth_mm is None:
+            field, _ = self.field(obj)
+            depth = max(0.0, -min(min(float(field(v).min()), float(v[:, 2].min()))
+                                  for v in map(self.hand.vertices,
+                                               self.closing_motion(obj, attempt, _PATH_STRIDE))))
+            attempt.closing_depth_mm = 1000 * depth
+        return attempt.closing_depth_mm
 
     def reach(self, grip: str, closing_canon: np.ndarray,
               start: np.ndarray | None = None) -> np.ndarray:
@@ -460,6 +493,11 @@ def _failure_reason(grip: str, penetration_mm: float, distance: np.ndarray,
     return (f"penetration {penetration_mm:.2f} mm, farthest contact {distance_mm.max():.2f} mm"
             + (f" ({off} mm off)" if off else "")
             + f", LP {'feasible' if feasible else 'infeasible'}")
+
+
+def _miss(attempt: _Attempt) -> float:
+    """How far a candidate is from acceptance (mm): penetration + farthest contact."""
+    return attempt.penetration_mm + attempt.contact_mm
 
 
 def _smoothstep(s: np.ndarray) -> np.ndarray:

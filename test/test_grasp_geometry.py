@@ -149,3 +149,25 @@ def test_binned_inside_test_equals_parity_over_every_triangle() -> None:
                 0.0, 0.0, 0.0, 1, 1, reference)
     assert 100 < reference.sum() < 900
     np.testing.assert_array_equal(inside(mesh, points), reference)
+
+
+def test_transform_poses_equals_with_palm_frame_by_frame() -> None:
+    """The batched change of frame is the per-frame one: each frame's palm premultiplied, its
+    rotation vector continuous with the previous output (here through the angle-pi wrap)."""
+    from scipy.spatial.transform import Rotation
+
+    from grasp_synthesis.hand import palm_transform, transform_poses, with_palm
+
+    rng = np.random.default_rng(5)
+    q = rng.normal(0, 0.3, (40, 33))
+    q[:, 3:6] = np.linspace(2.6, 3.6, 40)[:, None] * np.array([0.6, 0.0, 0.8])  # past pi
+    transform = np.eye(4)
+    transform[:3, :3] = Rotation.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
+    transform[:3, 3] = [0.1, -0.05, 0.02]
+    expected = np.array(q)
+    for t in range(len(q)):
+        reference = expected[t - 1] if t else q[t]
+        expected[t, :6] = with_palm(reference, transform @ palm_transform(q[t]))[:6]
+    got = transform_poses(q, transform)
+    np.testing.assert_allclose(got, expected, atol=1e-12)
+    assert np.all(np.linalg.norm(np.diff(got[:, 3:6], axis=0), axis=1) < 0.2)  # no 2 pi jump

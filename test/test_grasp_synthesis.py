@@ -13,7 +13,8 @@ from grasp_synthesis.ik import refine_grasp
 from grasp_synthesis.objects import parse_object_spec
 from grasp_synthesis.plan import GraspSynthesisError
 from grasp_synthesis.sdf import exact_signed_distance
-from grasp_synthesis.synthesis import _yaw_frame, default_synthesizer, synthesize
+from grasp_synthesis.synthesis import (AUTO_CANDIDATES, AUTO_GRIPS, _yaw_frame,
+                                       default_synthesizer, synthesize)
 from hand_tracking.model import BONE_NAMES
 from handgrasp.cli import main
 
@@ -102,6 +103,24 @@ def test_one_swarm_over_several_grips_returns_a_passing_grasp_of_one_of_them() -
     assert attempt.grip in grips and not attempt.reason
     assert attempt.penetration_mm <= 1.0 and attempt.contact_mm <= 2.0 and attempt.lp.feasible
     assert len(attempt.contacts) == len(synth.models[attempt.grip].contact_vertices)
+
+
+def test_auto_keeps_the_passing_grasp_whose_closing_goes_least_deep() -> None:
+    """On the 90 mm cube (seed 0) every passing candidate's closing dips into the cube, the
+    first one deepest: auto keeps the clearest; a requested grip keeps the first."""
+    synth = default_synthesizer()
+    obj = parse_object_spec("cube:0.09")
+    grips = tuple(synth.rank_grips(obj)[:AUTO_GRIPS])
+    options = dict(candidates=AUTO_CANDIDATES, retry_screened=False)
+    passing = [a for a in synth.attempts(obj, grips, **options) if not a.reason]
+    depths = [synth.closing_depth_mm(obj, a) for a in passing]
+    assert len(passing) >= 2 and min(depths) > 0.0 and depths[0] > min(depths)
+    clearest = synth.close(obj, grips, clearest=True, **options)
+    assert not clearest.reason and synth.closing_depth_mm(obj, clearest) == min(depths)
+    assert np.array_equal(synth.close(obj, grips, **options).q, passing[0].q)
+    plan = synthesize(obj, "auto")
+    assert plan.grip == clearest.grip
+    assert np.isclose(plan.closing_max_penetration_mm, min(depths))
 
 
 def test_whole_finger_grips_may_touch_with_any_phalanx_on_the_palm_side() -> None:
