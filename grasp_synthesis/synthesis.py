@@ -51,6 +51,9 @@ SWARM, GENERATIONS, AUTO_GRIPS = 32, 20, 3
 #: grip's swarm tries 12 (10 grips x 14 evaluation objects x seeds 0/1: 228 pass against 210
 #: with 6), auto's swarms 6 each (2 per grip), so that auto moves on to its next grips sooner
 CANDIDATES, AUTO_CANDIDATES = 12, 6
+#: auto compares the closing depth of at most this many passing candidates (each costs its IK;
+#: with all six, a 110 mm cube whose every candidate dips took ~256 ms, over the 220 ms budget)
+AUTO_PASSING = 3
 #: a candidate that misses the acceptance by less than this (mm) gets a second IK round
 _RETRY_MM = 4.0
 _LIFT = 0.10
@@ -229,9 +232,10 @@ class Synthesizer:
 
         The acceptable grasp is the first one tried, or with ``clearest`` (auto) the one whose
         closing motion goes least deep into the object or the table (:meth:`closing_depth_mm`;
-        ties, such as several that never penetrate, go to the first tried): the acceptance
-        checks the grasp pose only, and a closing that sweeps a finger through the object
-        pushes it before the grasp (what the physics lifts of the set's candidates showed)."""
+        ties, such as several that never penetrate, go to the first tried) among the first
+        :data:`AUTO_PASSING` that pass: the acceptance checks the grasp pose only, and a
+        closing that sweeps a finger through the object pushes it before the grasp (what the
+        physics lifts of the set's candidates showed)."""
         best, passing = None, []
         for attempt in self.attempts(obj, grips, weights, seed, yaw0, refine, candidates,
                                      retry_screened):
@@ -239,6 +243,8 @@ class Synthesizer:
                 if not clearest or self.closing_depth_mm(obj, attempt) == 0.0:
                     return attempt  # nothing later can be clearer
                 passing.append(attempt)
+                if len(passing) == AUTO_PASSING:
+                    break
             elif best is None or _miss(attempt) < _miss(best):
                 best = attempt
         if passing:
