@@ -50,6 +50,8 @@ if BACKEND == "rclpy":
     )
     from rclpy.utilities import remove_ros_args  # type: ignore[import-not-found]
 
+    _stop = try_shutdown  # rclpy's executors notice the shut-down context themselves
+
     from rclpy.exceptions import InvalidNodeNameException  # type: ignore[import-not-found]
 
     _BACKEND_CONFIG_ERRORS: tuple[type[Exception], ...] = (InvalidNodeNameException,)
@@ -71,6 +73,7 @@ else:
         spin_once,
         try_shutdown,
     )
+    from handgrasp.runtime.dds import stop as _stop
     from handgrasp.runtime.parameters import (
         FloatingPointRange,
         IntegerRange,
@@ -140,10 +143,11 @@ def _snake_case(name: str) -> str:
 
 
 def request_shutdown(exit_code: int = 0) -> None:
-    """End the spin of this process from inside a callback, with ``exit_code``."""
+    """End the spin of this process with ``exit_code``, from a callback or another thread
+    (the node's entities are deleted after the spin returns, in ``run_node``)."""
     global _exit_code
     _exit_code = exit_code
-    try_shutdown()
+    _stop()
 
 
 def run_node(factory: Callable[[], Any], args: list[str] | None = None) -> int:

@@ -618,6 +618,13 @@ def try_shutdown(*, context: Context | None = None) -> None:
     ctx.release()
 
 
+def stop(*, context: Context | None = None) -> None:
+    """End the context's spins without deleting its DDS entities: safe from a callback or from
+    another thread while a spin runs (``try_shutdown`` after the last spin deletes them;
+    deleting them under a running spin or a node's teardown raced with both)."""
+    (context or _default_context).shutdown()
+
+
 def spin(node: Node, executor: SingleThreadedExecutor | None = None) -> None:
     executor = executor or SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
