@@ -65,12 +65,13 @@ def run(args: argparse.Namespace) -> BenchResult:
     plan = make_plan(args.object, "power" if args.plan == "fixture" else "auto", args.plan,
                      None, None)
     reference = build_reference(lift_plan(plan))
-    runs, baselines, refreshes = [], [], []
+    runs, baselines, refreshes, setups = [], [], [], []
     for _ in range(max(1, args.repeats)):
         episode = Episode(reference, plan.object, "full")
         try:
             runs.append(episode.run(clock=time.thread_time, keep_torques=True))
             refreshes.append(episode.controller.qp.refreshes)
+            setups.append(episode.controller.qp.setups)
         finally:
             episode.close()
         baselines.append(_replay(reference, plan.object, runs[-1].torques))
@@ -86,7 +87,8 @@ def run(args: argparse.Namespace) -> BenchResult:
     stopped = result.diverged or result.dropped
     out.write(f"{args.object}, {args.plan} plan, {reference.steps} steps of 1 ms "
               f"({len(result.qp_solves_ms)} with the QP, {refreshes[median]} wrench-map "
-              f"refreshes){'; ' + stopped if stopped else ''}; {len(runs)} runs, x real time "
+              f"refreshes, {setups[median]} QP re-setup(s) with more slots)"
+              f"{'; ' + stopped if stopped else ''}; {len(runs)} runs, x real time "
               f"(CPU) {_join(realtime)}, pybullet alone "
               f"{_join([b['realtime_cpu'] for b in baselines])}; the median run:\n")
     out.write(format_table(["stage (CPU ms per step)", "ms"],
@@ -109,7 +111,7 @@ def run(args: argparse.Namespace) -> BenchResult:
           f"{baseline['realtime_cpu']:.2f} / {baseline['realtime_wall']:.2f}", "", ""]]))
     figures = {"object": args.object, "plan": args.plan, "steps": reference.steps,
                "stage_ms_cpu": result.stage_ms, "step_ms_cpu": step_ms, "qp_ms": qp_ms,
-               "qp_solve_ms": qp, "qp_refreshes": refreshes[median],
+               "qp_solve_ms": qp, "qp_refreshes": refreshes[median], "qp_setups": setups[median],
                "realtime_factor_cpu": result.cpu_realtime_factor,
                "realtime_factor_cpu_runs": realtime,
                "baseline_pybullet_runs": baselines,

@@ -13,7 +13,11 @@ simulated link has no spinning friction), each patch pressing with at least
 (L: the object's size, so that torques weigh like forces). The variables are
 x = [lambda (slots * edges), l (slots), w (6)] with the net wrench w an auxiliary variable tied
 by six equality rows, which keeps P and A sparse and their patterns fixed: a step changes only
-A's wrench-map values, q, and the bounds (patches not in contact are bounded to zero).
+A's wrench-map values, q, and the bounds (problem slots not in use are bounded to zero).
+The problem holds fewer slots than there are patches: each patch in contact gets a problem
+slot at the wrench map's refresh, and the problem is set up again (warm-started from its old
+iterate) only when more patches touch at once than it has slots (OSQP's solve scales with the
+problem: 8 slots solve in 0.6 of the time of 16, and half of the fixture's 16 never touch).
 """
 
 from __future__ import annotations
@@ -40,6 +44,8 @@ _SOLVED, _SOLVED_INACCURATE, _MAX_ITER_REACHED = 1, 2, 7  # OSQP 1.x status valu
 TORSION_RADIUS = 0.005
 #: Eq. III.23 weights alpha_1..4 (the paper's values)
 ALPHAS = (1.0, 1.0, 0.1, 0.1)
+#: problem slots at set-up, and the spare slots a re-setup adds above the patches in contact
+INITIAL_SLOTS, SPARE_SLOTS = 4, 2
 
 
 @dataclass
@@ -83,9 +89,29 @@ class ContactForceQP:
         self.torsion_radius = np.broadcast_to(np.asarray(torsion_radius, dtype=float),
                                               (slots,)).copy()
         self.alphas, self.min_normal = alphas, min_normal
-        e = slots * edges
-        self._n = e + slots + 6
-        self._lam, self._l, self._w = slice(0, e), slice(e, e + slots), slice(e + slots, self._n)
+        self._w_weights = np.array([alphas[0]] * 3 + [alphas[1] / length**2] * 3)
+        self._q_weights = -2 * self._w_weights
+        #: the patches' state at the last refresh (slots,), for the refresh test
+        self._active = np.zeros(slots, bool)
+        self._mus = np.full(slots, mu)
+        self._points, self._normals = np.zeros((slots, 3)), np.zeros((slots, 3))
+        self._floors = np.zeros(slots)
+        self._set_up(min(slots, INITIAL_SLOTS))
+        self._refresh(self._active, self._points, np.tile([0.0, 0, 1], (slots, 1)), self._mus,
+                      self._floors)
+        #: how many solves rebuilt the wrench map (the rest reused the factorisation), and how
+        #: many of those set the problem up again with more slots
+        self.refreshes = self.setups = 0
+
+    def _set_up(self, size: int) -> None:
+        """OSQP's problem for ``size`` problem slots (none holding a patch yet)."""
+        self._size = size
+        #: the patch each problem slot holds (-1: none)
+        self._map = np.full(size, -1)
+        self._c_mus = np.full(size, self.mu)  # each problem slot's friction in P
+        e = size * self.edges
+        self._n = e + size + 6
+        self._w = slice(e + size, self._n)
         self._pattern()
         self._solver = osqp.OSQP()
         # termination tested every 3 iterations, without OSQP 1.x's duality-gap test: 36 vs 45 us
@@ -97,17 +123,27 @@ class ContactForceQP:
         self._ext = self._solver._solver
         self._warm = False  # a solve has succeeded: later ones start from its iterate
         self._q = np.zeros(self._n)
-        self._active = np.zeros(slots, bool)
-        self._mus = np.full(slots, mu)
-        self._points, self._normals = np.zeros((slots, 3)), np.zeros((slots, 3))
-        self._q_weights = -2 * self._w_weights
-        self._refresh(self._active, self._points, np.tile([0.0, 0, 1], (slots, 1)), self._mus)
-        #: how many solves rebuilt the wrench map (the rest reused the factorisation)
-        self.refreshes = 0
+
+    def _grow(self, size: int) -> None:
+        """Set the problem up again with ``size`` slots, the old slots (and their patches)
+        first, warm-started from the old iterate (x and y) where the slots carry over."""
+        old_size, old_map, old_q = self._size, self._map, self._q
+        x = self._ext.solution.x.copy() if self._warm else None
+        y = self._ext.solution.y.copy() if self._warm else None
+        self._set_up(size)
+        self._map[:old_size] = old_map
+        self._q[self._w] = old_q[-6:]
+        self.setups += 1
+        if x is not None:
+            old_x, old_rows = _layout(old_size, self.edges, old_size)
+            new_x, new_rows = _layout(size, self.edges, old_size)
+            x_new, y_new = np.zeros(self._n), np.zeros(self._A_rows)
+            x_new[new_x], y_new[new_rows] = x[old_x], y[old_rows]
+            self._ext.warm_start(x=x_new, y=y_new)
 
     def _pattern(self) -> None:
         """Fixed sparsity of P and A; the triplet order of A's wrench entries is remembered."""
-        k, m, n = self.slots, self.edges, self._n
+        k, m, n = self._size, self.edges, self._n
         a1, a2, a3, a4 = self.alphas
         L = self.length
         # P: a3 |B lambda|^2 per patch (B^T B depends only on the patch's mu), a4 (l/L)^2,
@@ -131,7 +167,6 @@ class ContactForceQP:
         self._n_gram = k * len(gram)
         P.data = self._P_triplets[self._P_order]
         self._P = P
-        self._w_weights = np.array([a1] * 3 + [a2 / L**2] * 3)
         # A rows: 0..5 wrench equality (w - W x = 0); then lambda >= 0; l bounds; torsion cone
         rows, cols = [], []
         for s in range(k):
@@ -159,7 +194,7 @@ class ContactForceQP:
                 for i in range(m):
                     share_at[s].append(len(rows))
                     rows.append(base + sign_row + s), cols.append(s * m + i)
-                    fixed_vals.append(self.torsion_radius[s] * normal_share)
+                    fixed_vals.append(normal_share)  # times the slot's lever at refreshes
                 rows.append(base + sign_row + s), cols.append(k * m + s), fixed_vals.append(sign)
         base += 2 * k
         for s in range(k):  # normal force of each patch (>= min_normal while in contact)
@@ -167,8 +202,7 @@ class ContactForceQP:
                 share_at[s].append(len(rows))
                 rows.append(base + s), cols.append(s * m + i), fixed_vals.append(normal_share)
         self._share_at = np.array(share_at)  # (k, 3 m): 2 m torsion entries, then m normal
-        self._share_scale = np.hstack([np.repeat(self.torsion_radius[:, None], 2 * m, 1),
-                                       np.ones((k, m))])
+        self._share_scale = np.ones((k, 3 * m))  # the torsion entries' levers, set at refreshes
         n_rows = base + k
         ids = np.arange(1, len(rows) + 1, dtype=float)
         A = sp.csc_matrix((ids, (rows, cols)), shape=(n_rows, n))
@@ -185,6 +219,7 @@ class ContactForceQP:
         self._A_rows = n_rows
         self._l_rows = slice(6 + k * m, 6 + k * m + k)
         self._lam_rows = slice(6, 6 + k * m)
+        self._held = np.zeros(k, bool)  # problem slots holding a patch
 
     def solve(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray,
               target_force: np.ndarray, target_torque: np.ndarray,
@@ -200,22 +235,33 @@ class ContactForceQP:
         more than ``refresh_angle`` since the last refresh; otherwise only q and the bounds
         change and the solve reuses the factorisation.
         """
-        active = np.asarray(active, dtype=bool)
-        normals = np.array(normals, dtype=float)
         mus = np.full(self.slots, self.mu) if mus is None else np.array(mus, dtype=float)
         floors = (np.full(self.slots, self.min_normal) if floors is None
                   else np.array(floors, dtype=float))
-        normal_rows = self._lower[self._normal_rows]
+        return self.solve_owned(np.asarray(active, dtype=bool), points,
+                                np.array(normals, dtype=float), target_force, target_torque,
+                                floors, mus)
+
+    def solve_owned(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray,
+                    target_force: np.ndarray, target_torque: np.ndarray, floors: np.ndarray,
+                    mus: np.ndarray) -> QPSolution:
+        """:meth:`solve` on float / bool arrays the caller hands over: ``normals``, ``floors``
+        and ``mus`` are changed in place (patches out of contact: +z, no floor, ``mu``), none
+        is copied (the controller's per-step call; copies and defaults cost ~2 us)."""
         refresh, new_floors = _prepare(active, points, normals, mus, floors, self.mu,
                                        self._active, self._points, self._normals, self._mus,
-                                       normal_rows, self.refresh_distance**2,
+                                       self._floors, self.refresh_distance**2,
                                        math.cos(self.refresh_angle), target_force, target_torque,
                                        self._q_weights, self._w.start, self._q)
         if refresh:
-            self._refresh(active, points, normals, mus)
+            touching = int(active.sum())
+            if touching > self._size:
+                self._grow(min(self.slots, touching + SPARE_SLOTS))
+            self._refresh(active, points, normals, mus, floors)
             self.refreshes += 1
-        if new_floors:
-            self._lower[self._normal_rows] = floors
+        elif new_floors:
+            self._floors = floors.copy()
+            self._lower[self._normal_rows] = np.where(self._held, floors[self._map], 0.0)
             self._ext.update_data_vec(q=None, l=self._lower, u=None)
         # the extension's solver object: osqp.OSQP's wrappers around these two calls rebuild
         # an info namespace and warn on every solve, costing more than the solve itself
@@ -227,7 +273,7 @@ class ContactForceQP:
                       and info.prim_res <= MAX_ITER_RESIDUAL))
         forces, torsion = np.zeros((self.slots, 3)), np.zeros(self.slots)
         if solved:
-            _forces(self._ext.solution.x, self._gens, active, forces, torsion)
+            _forces(self._ext.solution.x, self._gens, self._map, forces, torsion)
             if not self._warm:
                 self._solver.update_settings(max_iter=MAX_ITER)
                 self._warm = True
@@ -238,24 +284,56 @@ class ContactForceQP:
     refresh_angle = 0.05
 
     def _refresh(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray,
-                 mus: np.ndarray) -> None:
-        m = self.edges
-        gens = np.empty((self.slots, m, 3))
-        _wrench_map(normals, points, mus, self._share_at, self._share_scale, gens,
+                 mus: np.ndarray, floors: np.ndarray) -> None:
+        """The patches in contact put into problem slots, and the slots' wrench map, friction
+        (P's Gram blocks), bounds and floors rewritten."""
+        self._assign(active)
+        m, held = self.edges, self._map >= 0
+        k = np.where(held, self._map, 0)
+        c_normals = np.where(held[:, None], normals[k], np.array([0.0, 0, 1]))
+        c_points = np.where(held[:, None], points[k], 0.0)
+        c_mus = np.where(held, mus[k], self.mu)
+        self._share_scale[:, :2 * m] = np.where(held, self.torsion_radius[k], 0.0)[:, None]
+        gens = np.empty((self._size, m, 3))
+        _wrench_map(c_normals, c_points, c_mus, self._share_at, self._share_scale, gens,
                     self._triplets)
         P_x = None
-        if (mus != self._mus).any():
-            grams = _grams(mus, m)[:, self._upper_pairs[0], self._upper_pairs[1]]
+        if (c_mus != self._c_mus).any():
+            grams = _grams(c_mus, m)[:, self._upper_pairs[0], self._upper_pairs[1]]
             self._P_triplets[:self._n_gram] = 2 * self.alphas[2] * grams.reshape(-1)
             P_x = self._P_triplets[self._P_order]
         self._ext.update_data_mat(P_x=P_x, P_i=None, A_x=self._triplets[self._order], A_i=None)
-        bound = np.where(active, _INF, 0.0)  # patches out of contact carry nothing
+        bound = np.where(held, _INF, 0.0)  # slots without a patch carry nothing
         self._upper[self._lam_rows] = np.repeat(bound, m)
         self._lower[self._l_rows], self._upper[self._l_rows] = -bound, bound
+        self._lower[self._normal_rows] = np.where(held, floors[k], 0.0)
         self._ext.update_data_vec(q=None, l=self._lower, u=self._upper)
-        self._gens = gens
+        self._gens, self._held, self._c_mus = gens, held, c_mus
         self._active, self._points, self._normals = active.copy(), points.copy(), normals.copy()
-        self._mus = mus.copy()
+        self._mus, self._floors = mus.copy(), floors.copy()
+
+    def _assign(self, active: np.ndarray) -> None:
+        """In place: problem slots of patches out of contact freed, patches coming into
+        contact put into free slots (first those free before: their iterate is near zero)."""
+        was_free = np.flatnonzero(self._map < 0)
+        for s in np.flatnonzero(self._map >= 0):
+            if not active[self._map[s]]:
+                self._map[s] = -1
+        free = [*was_free, *(s for s in np.flatnonzero(self._map < 0) if s not in was_free)]
+        new = [k for k in np.flatnonzero(active) if k not in self._map]
+        self._map[free[:len(new)]] = new
+
+
+def _layout(size: int, edges: int, slots: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices in x and in A's rows of the first ``slots`` problem slots (their lambdas, l,
+    rows) and of the net wrench, in a problem of ``size`` slots: to carry an iterate over."""
+    s, i = np.arange(slots), np.arange(edges)
+    lam = (s[:, None] * edges + i).reshape(-1)
+    x = np.concatenate([lam, size * edges + s, size * edges + size + np.arange(6)])
+    base = 6 + size * edges + size
+    rows = np.concatenate([np.arange(6), 6 + lam, 6 + size * edges + s, base + s,
+                           base + size + s, base + 2 * size + s])
+    return x, rows
 
 
 @njit(cache=True, nogil=True)
@@ -330,14 +408,16 @@ def _prepare(active, points, normals, mus, floors, mu, last_active, last_points,
 
 
 @njit(cache=True)
-def _forces(x, gens, active, forces, torsion):
-    """f_k = B_k lambda_k and l_k from the solution x = [lambda, l, w] (active patches)."""
-    slots, edges = gens.shape[0], gens.shape[1]
-    for k in range(slots):
-        if not active[k]:
+def _forces(x, gens, slot_map, forces, torsion):
+    """f_k = B_k lambda_k and l_k of each patch k held by a problem slot, from the solution
+    x = [lambda, l, w]."""
+    size, edges = gens.shape[0], gens.shape[1]
+    for s in range(size):
+        k = slot_map[s]
+        if k < 0:
             continue
         for i in range(edges):
-            lam = max(x[k * edges + i], 0.0)
+            lam = max(x[s * edges + i], 0.0)
             for c in range(3):
-                forces[k, c] += lam * gens[k, i, c]
-        torsion[k] = x[slots * edges + k]
+                forces[k, c] += lam * gens[s, i, c]
+        torsion[k] = x[size * edges + s]

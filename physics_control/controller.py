@@ -27,6 +27,7 @@ from .contact_qp import TORSION_RADIUS, ContactForceQP, QPSolution
 from .hand_urdf import JOINT_AXES, PRISMATIC, URDF_JOINTS
 from .options import MODES
 from .rotations import rotation_error
+from .world import KinematicTree, tree_pass
 
 #: Table III.1 (Kp, Kd) by joint: root, then fingers "1" (root side) to "3" (tip)
 TABLE_III_1: dict[str, tuple[float, float]] = {
@@ -138,6 +139,18 @@ def _stable_pd_kernel(q, qd, q_ref, qd_ref, a, kp, kd, dt, out):
         out[i] = b[i] - kd[i] * dt * y[i]
 
 
+@njit(cache=True, nogil=True)
+def _joint_torques_kernel(q, qd, q_ref, qd_ref, factor, kp, kd, dt, origins, parents, masses,
+                          coms, axes, prismatic, gravity, with_gravity, frames, tau):
+    """In place: the frames at q, tau = stable PD (+ h(q) if ``with_gravity``)."""
+    h = np.empty(q.shape[0])
+    tree_pass(q, origins, parents, masses, coms, axes, prismatic, gravity, with_gravity, frames, h)
+    _stable_pd_kernel(q, qd, q_ref, qd_ref, factor, kp, kd, dt, tau)
+    if with_gravity:
+        for j in range(q.shape[0]):
+            tau[j] += h[j]
+
+
 def virtual_wrench(ref: np.ndarray, now: np.ndarray, mass: float, inertia: np.ndarray,
                    gains: tuple[float, float, float, float]) -> tuple[np.ndarray, np.ndarray]:
     """Eq. III.22 per unit mass/inertia: f_v (3,), tau_v (3,), world frame.
@@ -173,8 +186,10 @@ def _virtual_wrench_kernel(ref, now, mass, inertia, gains, out):
 
 
 def grasp_torques(forces: np.ndarray, torsion: np.ndarray, points: np.ndarray,
-                  normals: np.ndarray, link_frames: np.ndarray, chain: np.ndarray) -> np.ndarray:
-    """tau_grasp = sum_k J_k^T [f_k; l_k n_k] (33,), J_k the Jacobian of patch k's COP.
+                  normals: np.ndarray, link_frames: np.ndarray, chain: np.ndarray,
+                  out: np.ndarray | None = None) -> np.ndarray:
+    """tau_grasp = sum_k J_k^T [f_k; l_k n_k] (33,), J_k the Jacobian of patch k's COP; added
+    into ``out`` (33,) in place if given (the step's torque: no temporary), else returned.
 
     forces, points, normals : (k, 3) world force of the hand on the object, COP, unit normal
     torsion     : (k,) torsional torque along n_k
@@ -182,7 +197,7 @@ def grasp_torques(forces: np.ndarray, torsion: np.ndarray, points: np.ndarray,
                   frame (the joint's frame: its origin, and its axis in JOINT_AXES)
     chain       : (k, 33) bool, joint j moves patch k's link
     """
-    out = np.zeros(len(JOINT_AXES))
+    out = np.zeros(len(JOINT_AXES)) if out is None else out
     _grasp_torques_kernel(np.ascontiguousarray(forces, dtype=np.float64),
                           np.ascontiguousarray(torsion, dtype=np.float64),
                           np.ascontiguousarray(points, dtype=np.float64),
@@ -218,7 +233,7 @@ def _grasp_torques_kernel(forces, torsion, points, normals, frames, chain, axes,
             my = rz * fx - rx * fz + torsion[k] * normals[k, 1]
             mz = rx * fy - ry * fx + torsion[k] * normals[k, 2]
             total += wx * mx + wy * my + wz * mz
-        out[j] = total
+        out[j] += total
 
 
 def grasp_torques_reference(forces: np.ndarray, torsion: np.ndarray, points: np.ndarray,
@@ -297,10 +312,18 @@ class GraspController:
         """M(q) for stable PD's damping, kept (as its factor) until the next call."""
         self._factor = stable_pd_factor(mass_matrix, self.kd, self.dt)
 
-    def active(self, q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray,
-               qd_ref: np.ndarray) -> np.ndarray:
-        """tau_active by stable PD with the last :meth:`set_mass_matrix`."""
-        return stable_pd_factored(q, qd, q_ref, qd_ref, self._factor, self.kp, self.kd, self.dt)
+    def joint_torques(self, q: np.ndarray, qd: np.ndarray, q_ref: np.ndarray,
+                      qd_ref: np.ndarray, tree: KinematicTree, gravity: np.ndarray,
+                      frames: np.ndarray) -> np.ndarray:
+        """tau_active by stable PD (the last :meth:`set_mass_matrix`) plus h(q) under
+        ``gravity`` unless the mode is "pd", with the joint frames at q written into ``frames``
+        (33, 7) on the way: forward kinematics, h(q) and the PD in one numba call (each call
+        from Python costs 1-2 us and a temporary)."""
+        tau = np.empty(len(q))
+        _joint_torques_kernel(q, qd, q_ref, qd_ref, self._factor, self.kp, self.kd, self.dt,
+                              tree.origins, tree.parents, tree.masses, tree.coms, JOINT_AXES,
+                              PRISMATIC, gravity, self.mode != "pd", frames, tau)
+        return tau
 
     def _sloped_verdicts(self, patches: int) -> np.ndarray:
         """The kept sloped verdicts (in place for the kernels), afresh if the count changed."""
@@ -323,26 +346,32 @@ class GraspController:
                              self._sloped_verdicts(len(normals)), floors, mus)
         return floors, mus
 
-    def contact_forces(self, active: np.ndarray, points_rel: np.ndarray, normals: np.ndarray,
+    def contact_forces(self, active: np.ndarray, points: np.ndarray, normals: np.ndarray,
                        ref: np.ndarray, now: np.ndarray, mass: float, inertia: np.ndarray,
                        gravity: np.ndarray) -> QPSolution:
-        """The QP's forces for the patches (COPs relative to the COM) realising Eq. III.22
-        (``ref``, ``now``, ``inertia`` as for :func:`virtual_wrench`)."""
-        wrench, floors, mus = np.empty(6), np.empty(len(normals)), np.empty(len(normals))
+        """The QP's forces for the patches (world COPs ``points``; ``normals`` are not changed)
+        realising Eq. III.22 (``ref``, ``now``, ``inertia`` as for :func:`virtual_wrench`)."""
+        n = len(normals)
+        wrench, floors, mus, points_rel = np.empty(6), np.empty(n), np.empty(n), np.empty((n, 3))
         _qp_targets_kernel(ref, now, mass, inertia, self._object_gains, gravity, active, normals,
-                           self.min_normal, self.min_total, _TRANSVERSE, self.mu, self.sloped_mu,
-                           _SLOPED, _SLOPED_BAND, self._sloped_verdicts(len(normals)), wrench,
-                           floors, mus)
-        self.last_qp = self.qp.solve(active, points_rel, normals, wrench[:3], wrench[3:],
-                                     floors, mus)
+                           points, self.min_normal, self.min_total, _TRANSVERSE, self.mu,
+                           self.sloped_mu, _SLOPED, _SLOPED_BAND, self._sloped_verdicts(n),
+                           wrench, floors, mus, points_rel)
+        self.last_qp = self.qp.solve_owned(active, points_rel, normals.copy(), wrench[:3],
+                                           wrench[3:], floors, mus)
         return self.last_qp
 
 
 @njit(cache=True, nogil=True)
-def _qp_targets_kernel(ref, now, mass, inertia, gains, gravity, active, normals, floor, total,
-                       transverse, mu, sloped_mu, sloped, band, was_sloped, wrench, floors, mus):
+def _qp_targets_kernel(ref, now, mass, inertia, gains, gravity, active, normals, points, floor,
+                       total, transverse, mu, sloped_mu, sloped, band, was_sloped, wrench, floors,
+                       mus, points_rel):
     """The QP's inputs in one call (each numba call from Python costs ~2 us): the net wrench
-    the contacts must give (f_v - m g, tau_v) and :meth:`GraspController.limits`."""
+    the contacts must give (f_v - m g, tau_v), :meth:`GraspController.limits` and the COPs
+    relative to the COM (``now``'s position)."""
+    for k in range(points.shape[0]):
+        for c in range(3):
+            points_rel[k, c] = points[k, c] - now[c]
     _virtual_wrench_kernel(ref, now, mass, inertia, gains, wrench)
     for c in range(3):
         wrench[c] -= mass * gravity[c]

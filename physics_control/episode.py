@@ -142,7 +142,7 @@ class Episode:
         step; ``keep_torques`` records every step's torques (for replaying them)."""
         ref, world, ctl = self.reference, self.world, self.controller
         steps = ref.steps if steps is None else min(steps, ref.steps)
-        stage = dict.fromkeys(STAGES, 0.0)
+        stamps: list[tuple[float, ...]] = []  # each step's clock at its stages' bounds
         qp_failures = 0
         recorded, poses, refs, forces, hands = [], [], [], [], []
         reason = dropped = ""
@@ -151,20 +151,19 @@ class Episode:
         qp_times: list[float] = []
         torques: list[np.ndarray] = []
         held = None
+        frames = np.empty((len(world.joints), 7))  # the joint frames, rewritten every step
         i = 0
         for i in range(steps):
             t0 = clock()
             for event in events:
                 event(world, i)
             q, qd = world.hand_state()
-            frames = world.joint_frames(q)
             t1 = clock()
             if i % MASS_MATRIX_EVERY == 0:
-                ctl.set_mass_matrix(world.mass_matrix(q, frames))
+                ctl.set_mass_matrix(world.mass_matrix(q))
             t2 = clock()
-            tau = ctl.active(q, qd, ref.q[i], ref.qd[i])
-            if ctl.mode != "pd":
-                tau += world.gravity_torques(q, frames)
+            tau = ctl.joint_torques(q, qd, ref.q[i], ref.qd[i], world.tree, world.gravity,
+                                    frames)
             t3 = t4 = t5 = clock()
             if grasp and i >= ref.grasp_start:
                 if (i - ref.grasp_start) % QP_EVERY == 0:
@@ -175,16 +174,14 @@ class Episode:
                 if held is not None:
                     solution, points, normals = held
                     # patches out of contact carry zero force and torsion
-                    tau += grasp_torques(solution.forces, solution.torsion, points, normals,
-                                         frames, self.chain)
+                    grasp_torques(solution.forces, solution.torsion, points, normals, frames,
+                                  self.chain, out=tau)
             t6 = clock()
             world.step(tau)
             if keep_torques:
                 torques.append(tau)
             t7 = clock()
-            for name, dt in zip(STAGES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5,
-                                         t7 - t6)):
-                stage[name] += dt
+            stamps.append((t0, t1, t2, t3, t4, t5, t6, t7))  # summed after the loop: 0.1 us
             if i % record_every == 0 or i == steps - 1:
                 state = world.object_state_vector()
                 pose = world.object_pose(state)
@@ -204,9 +201,10 @@ class Episode:
                 on_step(i)
         wall, cpu = time.perf_counter() - wall0, time.thread_time() - cpu0
         done = i + 1
+        spans = np.diff(np.array(stamps), axis=1).sum(0) if stamps else np.zeros(len(STAGES))
         return EpisodeResult(
             steps=np.array(recorded), object_pose=np.array(poses), reference_pose=np.array(refs),
-            stage_ms={k: 1e3 * v / done for k, v in stage.items()},
+            stage_ms={k: 1e3 * float(v) / done for k, v in zip(STAGES, spans)},
             qp_ms=1e3 * float(np.mean(qp_times)) if qp_times else float("nan"),
             qp_solves_ms=1e3 * np.array(qp_times), torques=np.array(torques),
             wall_s=wall, cpu_s=cpu, simulated_s=done * ref.dt, diverged=reason, dropped=dropped,
@@ -224,7 +222,7 @@ class Episode:
         state = world.object_state_vector()
         start = clock()
         solution = self.controller.contact_forces(
-            patches.active, patches.points - state[:3], patches.normals, self.object_targets[i],
+            patches.active, patches.points, patches.normals, self.object_targets[i],
             state, world.object_mass, world.object_inertia, world.gravity)
         return (solution, patches.points, patches.normals), start, clock()
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pybullet as p
@@ -52,6 +53,16 @@ def _pose_matrix(position: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
     out[:3, :3] = Rotation.from_quat(quaternion).as_matrix()
     out[:3, 3] = position
     return out
+
+
+class KinematicTree(NamedTuple):
+    """The hand's joint tree as read at load time, for the numba kernels: each joint's fixed
+    frame in its parent's (33, 7), parent index (33,), child link mass (33,) and COM (33, 3)."""
+
+    origins: np.ndarray
+    parents: np.ndarray
+    masses: np.ndarray
+    coms: np.ndarray
 
 
 @dataclass
@@ -118,6 +129,8 @@ class SimWorld:
         self._link_coms = np.array([d[3] for d in dynamics])
         self._link_inertia = np.array([d[2] for d in dynamics])
         self._link_inertia_axes = np.array([d[4] for d in dynamics])
+        self.tree = KinematicTree(self._origins, self._parents, self._link_masses,
+                                  self._link_coms)
         self._slot = {int(link): k for k, link in enumerate(self.links)}
         #: planned slots not touching: (calls since the query, its (point, normal) or None)
         self._near: dict[int, tuple[int, tuple[np.ndarray, np.ndarray] | None]] = {}
@@ -214,10 +227,12 @@ class SimWorld:
 
     # -- hand -------------------------------------------------------------------------------
     def hand_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """Joint positions and velocities (33,) in URDF_JOINTS order."""
-        positions, velocities = tuple(zip(*p.getJointStates(self.hand, self.joints,
-                                                            physicsClientId=self.client)))[:2]
-        return np.array(positions), np.array(velocities)
+        """Joint positions and velocities (33,) in URDF_JOINTS order (rows of one array: one
+        conversion from pybullet's tuples instead of two)."""
+        positions, velocities, _, _ = zip(*p.getJointStates(self.hand, self.joints,
+                                                            physicsClientId=self.client))
+        state = np.array((positions, velocities))
+        return state[0], state[1]
 
     def mass_matrix(self, q: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray:
         """Joint-space inertia M(q) (33, 33) from the joint frames (:meth:`joint_frames` of
@@ -284,9 +299,10 @@ class SimWorld:
         active, force = np.zeros(n, bool), np.zeros(n)
         points, normals = np.zeros((n, 3)), np.zeros((n, 3))
         if rows:
-            _patches(np.array(rows), active, points, normals, force)
+            _patches(np.array(rows, dtype=np.float64), active, points, normals, force)
+        touching = active.tolist()  # list indexing: a tenth of a numpy scalar's
         for k in planned:
-            if active[k]:
+            if touching[k]:
                 self._near.pop(k, None)
                 continue
             closest = self._closest(k, reach, near_every)
@@ -433,6 +449,17 @@ def _fk_kernel(q, origins, parents, axes, prismatic, out):
             rx, ry, rz, rw = _qmul(out[k, 3], out[k, 4], out[k, 5], out[k, 6], rx, ry, rz, rw)
         out[j, 0], out[j, 1], out[j, 2] = ox, oy, oz
         out[j, 3], out[j, 4], out[j, 5], out[j, 6] = rx, ry, rz, rw
+
+
+@njit(cache=True, nogil=True)
+def tree_pass(q, origins, parents, masses, coms, axes, prismatic, gravity, with_gravity, frames,
+              h):
+    """In place: the link frames (33, 7) at q by :func:`_fk_kernel` and, if ``with_gravity``,
+    h(q) (33,) by :func:`_gravity_kernel` from them: one call for both (callable from other
+    kernels)."""
+    _fk_kernel(q, origins, parents, axes, prismatic, frames)
+    if with_gravity:
+        _gravity_kernel(frames, parents, masses, coms, axes, prismatic, gravity, h)
 
 
 @njit(cache=True, nogil=True)

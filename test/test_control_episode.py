@@ -110,6 +110,33 @@ def test_our_forward_kinematics_match_pybullet(plan) -> None:
         world.close()
 
 
+def test_joint_torques_are_stable_pd_plus_gravity_with_the_frames(plan) -> None:
+    """The controller's one-call joint pass equals its pieces: the frames of joint_frames,
+    stable PD with the kept factor, plus h(q) (not in "pd" mode)."""
+    from physics_control.controller import GraspController, stable_pd_factored
+
+    reference = build_reference(plan)
+    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
+    try:
+        rng = np.random.default_rng(5)
+        q = reference.q[100] + rng.normal(0, 0.2, 33)
+        qd = rng.normal(0, 0.5, 33)
+        for mode in ("full", "pd"):
+            ctl = GraspController(mode, reference.dt, 0.5, 0.05, len(world.links))
+            ctl.set_mass_matrix(world.mass_matrix(q))
+            frames = np.empty((33, 7))
+            tau = ctl.joint_torques(q, qd, reference.q[101], reference.qd[101], world.tree,
+                                    world.gravity, frames)
+            expected = stable_pd_factored(q, qd, reference.q[101], reference.qd[101],
+                                          ctl._factor, ctl.kp, ctl.kd, reference.dt)
+            if mode == "full":
+                expected += world.gravity_torques(q)
+            assert np.array_equal(frames, world.joint_frames(q))
+            assert np.allclose(tau, expected, rtol=1e-12, atol=1e-12)
+    finally:
+        world.close()
+
+
 def test_only_the_pads_have_torsional_friction(plan) -> None:
     reference = build_reference(plan)
     world = SimWorld(plan.object, reference.mount, reference.object_pose[0])

@@ -110,6 +110,34 @@ def test_updates_in_place_match_a_fresh_solver() -> None:
     assert warm.refreshes == before + 1
 
 
+def test_more_patches_than_problem_slots_set_it_up_again() -> None:
+    """Patches come into contact in two waves (3, then 6 of 12, the problem set up with
+    INITIAL_SLOTS): the second grows the problem, warm-started, and its forces still minimise
+    the objective; the patches' forces land in their own slots, idle patches carry nothing."""
+    slots = 12
+    active, points = np.zeros(slots, bool), np.zeros((slots, 3))
+    normals = np.tile([0.0, 0, 1], (slots, 1))
+    patches = [([0.035, 0, 0.01], [-1, 0, 0]), ([-0.035, 0.01, 0], [1, 0, 0]),
+               ([0, -0.035, 0.02], [0, 1, 0]), ([0.035, 0, -0.02], [-1, 0, 0]),
+               ([-0.035, -0.01, 0.01], [1, 0, 0]), ([0, 0.035, 0], [0, -1, 0])]
+    for k, (point, normal) in enumerate(patches):
+        points[2 * k], normals[2 * k] = point, normal  # every other slot
+    target_f, target_t = np.array([0.3, -0.2, 1.5]), np.array([0.004, -0.002, 0.001])
+    qp = ContactForceQP(slots, MU, LENGTH)
+    first = active.copy()
+    first[[0, 2, 4]] = True
+    assert qp.solve(first, points, normals, target_f, target_t).solved and qp.setups == 0
+    active[::2] = True
+    solution = qp.solve(active, points, normals, target_f, target_t)
+    assert solution.solved and qp.setups == 1
+    assert np.allclose(solution.forces[~active], 0) and np.all(solution.torsion[~active] == 0)
+    ours = _objective(solution.forces, solution.torsion, points, normals, target_f, target_t)
+    assert ours == pytest.approx(_reference(active, points, normals, target_f, target_t),
+                                 rel=2e-2, abs=1e-5)
+    fresh = ContactForceQP(slots, MU, LENGTH).solve(active, points, normals, target_f, target_t)
+    assert np.allclose(solution.forces, fresh.forces, atol=2e-2)
+
+
 def test_cone_edges_are_unit_and_at_the_friction_angle() -> None:
     normals = np.array([[0, 0, 1.0], [1.0, 0, 0], [0.6, 0.8, 0]])
     gens = cone_edges(normals, 0.5, 4)
