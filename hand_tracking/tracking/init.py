@@ -52,7 +52,7 @@ def initial_poses(observation: Segmentation, wrist_thickness_m: float) -> list[n
     ray = observation.wrist / np.linalg.norm(observation.wrist)
     root = observation.wrist + 0.5 * wrist_thickness_m * ray
     palm_facing = normal if normal @ ray > 0 else -normal  # the back of the hand (z) away
-    frames = [np.stack([x, np.cross(z, x), z], axis=1) for z in (palm_facing, -palm_facing)]
+    frames = [np.stack([x, _cross(z, x), z], axis=1) for z in (palm_facing, -palm_facing)]
     poses = []
     for rotvec in Rotation.from_matrix(np.stack(frames)).as_rotvec():
         q = np.zeros(POSE_27.size)
@@ -60,3 +60,9 @@ def initial_poses(observation: Segmentation, wrist_thickness_m: float) -> list[n
         q[3:6] = rotvec
         poses.append(q)
     return poses
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors (numpy's cross spends ~50 us on axis handling for these)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])

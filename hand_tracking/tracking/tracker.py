@@ -126,8 +126,8 @@ class HandTracker:
         """Where the previous tracked pose puts the wrist, for the segmentation's forearm cut."""
         if not self._last_tracked or self._last_pose is None:
             return None
-        palm = self.subject.bone_transforms(self._last_pose)[0]
-        return WristHint(palm[:3, 3].copy(), palm[:3, 0].copy())
+        rot, trans, _, _ = self.subject.chain(POSE_27.size).solve(self._last_pose)
+        return WristHint(trans[0].copy(), rot[0, :, 0].copy())  # the palm's origin and x axis
 
     def candidate_pool(self, observation: Segmentation,
                        extra_candidates: Sequence[np.ndarray] = ()) -> list[np.ndarray]:
@@ -184,7 +184,9 @@ class HandTracker:
             return "not a numeric array"
         if depth_mm.shape != self.camera.shape:
             return f"shape {depth_mm.shape}, the camera's is {self.camera.shape}"
-        if not np.any(np.isfinite(depth_mm) & (depth_mm > 0)):
+        valid = (depth_mm.max() > 0 if depth_mm.dtype.kind in "ui"  # sensor images: no NaN
+                 else np.any(np.isfinite(depth_mm) & (depth_mm > 0)))
+        if not valid:
             return "no valid depth"
         return ""
 
