@@ -153,15 +153,20 @@ def test_power_grasp_of_a_cylinder_touches_with_palm_and_every_finger() -> None:
     assert any(not c.bone.endswith("distal") for c in plan.contacts[2:])
 
 
+def _best_particle_pose(synth, obj, grip: str) -> np.ndarray:
+    """The 33-DoF pose of the swarm's best particle for ``grip`` (seed 0), before any IK."""
+    best = synth.close(obj, grip, seed=0, refine=False, candidates=1)
+    grasp = synth.models[grip].final_poses(best.alpha[None], np.array([1.0]))[0, 0]
+    return with_palm(grasp, _yaw_frame(obj, best.yaw) @ palm_transform(grasp))
+
+
 def test_ik_clears_a_deep_hook_without_a_free_thumb_stalling_it() -> None:
     """The hook's best particle on the 90 mm cube starts ~7 mm inside it; the thumb, which the
     hook leaves free, once throttled every step (it stayed 5-8 mm inside after 14-30 steps)."""
     synth = default_synthesizer()
     obj = parse_object_spec("cube:0.09")
     field, _ = synth.field(obj)
-    best = synth.close(obj, "hook", seed=0, refine=False, candidates=1)
-    grasp = synth.models["hook"].final_poses(best.alpha[None], np.array([1.0]))[0, 0]
-    q0 = with_palm(grasp, _yaw_frame(obj, best.yaw) @ palm_transform(grasp))
+    q0 = _best_particle_pose(synth, obj, "hook")
     start = exact_signed_distance(obj.mesh, synth.hand.vertices(q0)).min()
     q = refine_grasp(synth.hand, q0, synth.contact_groups("hook"), field, exact_iterations=0)
     vertices = synth.hand.vertices(q)
@@ -178,9 +183,7 @@ def test_ik_pulls_each_contact_link_onto_the_object_not_the_table() -> None:
     synth = default_synthesizer()
     obj = parse_object_spec("urdf:duck_vhacd.urdf")
     field, _ = synth.field(obj)
-    best = synth.close(obj, "power", seed=0, refine=False, candidates=1)
-    grasp = synth.models["power"].final_poses(best.alpha[None], np.array([1.0]))[0, 0]
-    q0 = with_palm(grasp, _yaw_frame(obj, best.yaw) @ palm_transform(grasp))
+    q0 = _best_particle_pose(synth, obj, "power")
     groups = synth.contact_groups("power")
     palm = groups[GRIPS["power"].contact_bones.index("palm")]
     start = synth.hand.vertices(q0)
