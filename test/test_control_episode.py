@@ -20,6 +20,17 @@ def plan():
     return power_grasp_plan(parse_object_spec("cube:0.07"))
 
 
+@pytest.fixture
+def sim(plan):
+    """The plan's reference and a simulated world at its first object pose, closed after."""
+    reference = build_reference(plan)
+    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
+    try:
+        yield reference, world
+    finally:
+        world.close()
+
+
 def _tracking_error(plan, mode: str, steps: int = 300) -> float:
     episode = Episode(build_reference(plan), plan.object, mode)
     try:
@@ -94,121 +105,97 @@ def test_mismatched_joint_names_are_named() -> None:
     check_joint_names(JOINT_NAMES_33)
 
 
-def test_our_forward_kinematics_match_pybullet(plan) -> None:
-    reference = build_reference(plan)
-    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
-    try:
-        rng = np.random.default_rng(3)
-        for row in rng.integers(reference.steps, size=3):
-            q = reference.q[row] + rng.normal(0, 0.3, len(reference.q[row]))
-            world.reset_hand(q)
-            ours, theirs = world.joint_frames(q), world.link_frames()
-            assert np.abs(ours[:, :3] - theirs[:, :3]).max() < 1e-6
-            same_sign = np.sign(np.einsum("jc,jc->j", ours[:, 3:], theirs[:, 3:]))[:, None]
-            assert np.abs(ours[:, 3:] - same_sign * theirs[:, 3:]).max() < 1e-6
-    finally:
-        world.close()
+def test_our_forward_kinematics_match_pybullet(sim) -> None:
+    reference, world = sim
+    rng = np.random.default_rng(3)
+    for row in rng.integers(reference.steps, size=3):
+        q = reference.q[row] + rng.normal(0, 0.3, len(reference.q[row]))
+        world.reset_hand(q)
+        ours, theirs = world.joint_frames(q), world.link_frames()
+        assert np.abs(ours[:, :3] - theirs[:, :3]).max() < 1e-6
+        same_sign = np.sign(np.einsum("jc,jc->j", ours[:, 3:], theirs[:, 3:]))[:, None]
+        assert np.abs(ours[:, 3:] - same_sign * theirs[:, 3:]).max() < 1e-6
 
 
-def test_joint_torques_are_stable_pd_plus_gravity_with_the_frames(plan) -> None:
+def test_joint_torques_are_stable_pd_plus_gravity_with_the_frames(sim) -> None:
     """The controller's one-call joint pass equals its pieces: the frames of joint_frames,
     stable PD with the kept factor, plus h(q) (not in "pd" mode)."""
     from physics_control.controller import GraspController, stable_pd_factored
 
-    reference = build_reference(plan)
-    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
-    try:
-        rng = np.random.default_rng(5)
-        q = reference.q[100] + rng.normal(0, 0.2, 33)
-        qd = rng.normal(0, 0.5, 33)
-        for mode in ("full", "pd"):
-            ctl = GraspController(mode, reference.dt, 0.5, 0.05, len(world.links))
-            ctl.set_mass_matrix(world.mass_matrix(q))
-            frames = np.empty((33, 7))
-            tau = ctl.joint_torques(q, qd, reference.q[101], reference.qd[101], world.tree,
-                                    world.gravity, frames)
-            expected = stable_pd_factored(q, qd, reference.q[101], reference.qd[101],
-                                          ctl._factor, ctl.kp, ctl.kd, reference.dt)
-            if mode == "full":
-                expected += world.gravity_torques(q)
-            assert np.array_equal(frames, world.joint_frames(q))
-            assert np.allclose(tau, expected, rtol=1e-12, atol=1e-12)
-    finally:
-        world.close()
+    reference, world = sim
+    rng = np.random.default_rng(5)
+    q = reference.q[100] + rng.normal(0, 0.2, 33)
+    qd = rng.normal(0, 0.5, 33)
+    for mode in ("full", "pd"):
+        ctl = GraspController(mode, reference.dt, 0.5, 0.05, len(world.links))
+        ctl.set_mass_matrix(world.mass_matrix(q))
+        frames = np.empty((33, 7))
+        tau = ctl.joint_torques(q, qd, reference.q[101], reference.qd[101], world.tree,
+                                world.gravity, frames)
+        expected = stable_pd_factored(q, qd, reference.q[101], reference.qd[101],
+                                      ctl._factor, ctl.kp, ctl.kd, reference.dt)
+        if mode == "full":
+            expected += world.gravity_torques(q)
+        assert np.array_equal(frames, world.joint_frames(q))
+        assert np.allclose(tau, expected, rtol=1e-12, atol=1e-12)
 
 
-def test_only_the_pads_have_torsional_friction(plan) -> None:
-    reference = build_reference(plan)
-    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
-    try:
-        import pybullet as p
-
-        for bone, link, radius in zip(world.link_bones, world.links, world.torsion_radii):
-            spinning = p.getDynamicsInfo(world.hand, int(link), physicsClientId=world.client)[7]
-            assert spinning == pytest.approx(radius)
-            assert (radius > 0) == bone.endswith("_distal")
-    finally:
-        world.close()
-
-
-def test_our_gravity_torques_match_inverse_dynamics(plan) -> None:
+def test_only_the_pads_have_torsional_friction(sim) -> None:
     import pybullet as p
 
-    reference = build_reference(plan)
-    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
-    try:
-        rng = np.random.default_rng(4)
-        zeros = [0.0] * len(reference.q[0])
-        for gravity in ([0, 0, -9.81], [0, 9.81, 0]):
-            world.set_gravity(np.array(gravity, dtype=float))
-            q = reference.q[rng.integers(reference.steps)] + rng.normal(0, 0.3, len(zeros))
-            world.reset_hand(q)
-            theirs = np.array(p.calculateInverseDynamics(world.hand, q.tolist(), zeros, zeros,
-                                                         physicsClientId=world.client))
-            assert np.allclose(world.gravity_torques(q), theirs, rtol=1e-6, atol=1e-8)
-    finally:
-        world.close()
+    _, world = sim
+    for bone, link, radius in zip(world.link_bones, world.links, world.torsion_radii):
+        spinning = p.getDynamicsInfo(world.hand, int(link), physicsClientId=world.client)[7]
+        assert spinning == pytest.approx(radius)
+        assert (radius > 0) == bone.endswith("_distal")
 
 
-def test_our_mass_matrix_matches_pybullets(plan) -> None:
+def test_our_gravity_torques_match_inverse_dynamics(sim) -> None:
     import pybullet as p
 
-    reference = build_reference(plan)
-    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
-    try:
-        rng = np.random.default_rng(5)
-        for row in rng.integers(reference.steps, size=2):
-            q = reference.q[row] + rng.normal(0, 0.3, len(reference.q[row]))
-            world.reset_hand(q)
-            theirs = np.array(p.calculateMassMatrix(world.hand, q.tolist(),
-                                                    physicsClientId=world.client))
-            assert np.allclose(world.mass_matrix(q), theirs, rtol=1e-5, atol=1e-9)
-    finally:
-        world.close()
+    reference, world = sim
+    rng = np.random.default_rng(4)
+    zeros = [0.0] * len(reference.q[0])
+    for gravity in ([0, 0, -9.81], [0, 9.81, 0]):
+        world.set_gravity(np.array(gravity, dtype=float))
+        q = reference.q[rng.integers(reference.steps)] + rng.normal(0, 0.3, len(zeros))
+        world.reset_hand(q)
+        theirs = np.array(p.calculateInverseDynamics(world.hand, q.tolist(), zeros, zeros,
+                                                     physicsClientId=world.client))
+        assert np.allclose(world.gravity_torques(q), theirs, rtol=1e-6, atol=1e-8)
 
 
-def test_a_planned_link_off_the_object_is_queried_every_few_steps(plan) -> None:
-    reference = build_reference(plan)
-    world = SimWorld(plan.object, reference.mount, reference.object_pose[0])
-    try:
-        world.reset_hand(reference.q[reference.grasp_start])
-        touching = world.contact_patches().active
-        near = [k for k in range(len(world.links)) if not touching[k]
-                and world._closest(k, 0.05, 1) is not None][0]
+def test_our_mass_matrix_matches_pybullets(sim) -> None:
+    import pybullet as p
 
-        def patch() -> np.ndarray:
-            patches = world.contact_patches(planned=(near,), reach=0.05, near_every=3)
-            assert patches.active[near]
-            return patches.points[near]
+    reference, world = sim
+    rng = np.random.default_rng(5)
+    for row in rng.integers(reference.steps, size=2):
+        q = reference.q[row] + rng.normal(0, 0.3, len(reference.q[row]))
+        world.reset_hand(q)
+        theirs = np.array(p.calculateMassMatrix(world.hand, q.tolist(),
+                                                physicsClientId=world.client))
+        assert np.allclose(world.mass_matrix(q), theirs, rtol=1e-5, atol=1e-9)
 
-        queried = patch()
-        stale = (queried + 0.01, -np.array([0.0, 0, 1]))
-        world._near[near] = (1, stale)  # as if queried one call ago, somewhere else
-        np.testing.assert_allclose(patch(), stale[0])  # kept for near_every calls ...
-        np.testing.assert_allclose(patch(), stale[0])
-        np.testing.assert_allclose(patch(), queried)  # ... then queried again
-        world._near[near] = (1, stale)
-        world.reset_hand(reference.q[reference.grasp_start])  # a jump forgets kept points
-        np.testing.assert_allclose(patch(), queried)
-    finally:
-        world.close()
+
+def test_a_planned_link_off_the_object_is_queried_every_few_steps(sim) -> None:
+    reference, world = sim
+    world.reset_hand(reference.q[reference.grasp_start])
+    touching = world.contact_patches().active
+    near = [k for k in range(len(world.links)) if not touching[k]
+            and world._closest(k, 0.05, 1) is not None][0]
+
+    def patch() -> np.ndarray:
+        patches = world.contact_patches(planned=(near,), reach=0.05, near_every=3)
+        assert patches.active[near]
+        return patches.points[near]
+
+    queried = patch()
+    stale = (queried + 0.01, -np.array([0.0, 0, 1]))
+    world._near[near] = (1, stale)  # as if queried one call ago, somewhere else
+    np.testing.assert_allclose(patch(), stale[0])  # kept for near_every calls ...
+    np.testing.assert_allclose(patch(), stale[0])
+    np.testing.assert_allclose(patch(), queried)  # ... then queried again
+    world._near[near] = (1, stale)
+    world.reset_hand(reference.q[reference.grasp_start])  # a jump forgets kept points
+    np.testing.assert_allclose(patch(), queried)
