@@ -462,26 +462,42 @@ def tree_pass(q, origins, parents, masses, coms, axes, prismatic, gravity, with_
         _gravity_kernel(frames, parents, masses, coms, axes, prismatic, gravity, h)
 
 
+@njit(cache=True, inline="always")
+def _world_com(frames, coms, j):
+    """Link j's centre of mass in the world: its frame's position plus its rotated local COM."""
+    cx, cy, cz = _qrotate(frames[j, 3], frames[j, 4], frames[j, 5], frames[j, 6],
+                          coms[j, 0], coms[j, 1], coms[j, 2])
+    return frames[j, 0] + cx, frames[j, 1] + cy, frames[j, 2] + cz
+
+
+@njit(cache=True, inline="always")
+def _subtree_mass_moment(frames, parents, masses, coms):
+    """Per link j, the mass of the subtree it heads and that subtree's first moment sum m_l c_l
+    (world COMs), accumulated from the tips (children come after their parents): what both
+    h(q) and M(q) start from."""
+    n = frames.shape[0]
+    mass = masses.copy()
+    moment = np.empty((n, 3))
+    for j in range(n):
+        c = _world_com(frames, coms, j)
+        for r in range(3):
+            moment[j, r] = masses[j] * c[r]
+    for j in range(n - 1, -1, -1):
+        k = parents[j]
+        if k >= 0:
+            mass[k] += mass[j]
+            for r in range(3):
+                moment[k, r] += moment[j, r]
+    return mass, moment
+
+
 @njit(cache=True, nogil=True)
 def _gravity_kernel(frames, parents, masses, coms, axes, prismatic, gravity, out):
     """h_j = -a_j . sum over the links l that joint j moves of (c_l - p_j) x m_l g (revolute),
     -a_j . sum m_l g (prismatic); the subtree sums accumulate from the tips (children come
     after their parents)."""
     n = frames.shape[0]
-    mass = masses.copy()
-    moment = np.empty((n, 3))  # sum of m_l c_l over the subtree, world
-    for j in range(n):
-        cx, cy, cz = _qrotate(frames[j, 3], frames[j, 4], frames[j, 5], frames[j, 6],
-                              coms[j, 0], coms[j, 1], coms[j, 2])
-        moment[j, 0] = masses[j] * (frames[j, 0] + cx)
-        moment[j, 1] = masses[j] * (frames[j, 1] + cy)
-        moment[j, 2] = masses[j] * (frames[j, 2] + cz)
-    for j in range(n - 1, -1, -1):
-        k = parents[j]
-        if k >= 0:
-            mass[k] += mass[j]
-            for c in range(3):
-                moment[k, c] += moment[j, c]
+    mass, moment = _subtree_mass_moment(frames, parents, masses, coms)
     gx, gy, gz = gravity[0], gravity[1], gravity[2]
     for j in range(n):
         ax, ay, az = _qrotate(frames[j, 3], frames[j, 4], frames[j, 5], frames[j, 6],
@@ -503,19 +519,14 @@ def _mass_matrix_kernel(frames, parents, masses, coms, inertia, inertia_axes, ax
     subtree with momentum L = m v0 + omega x h, H = K omega + h x v0, and M_ji = omega_j . H +
     v0_j . L for joint i and each joint j on its path to the root."""
     n = frames.shape[0]
-    mass = masses.copy()
-    first = np.empty((n, 3))
+    mass, first = _subtree_mass_moment(frames, parents, masses, coms)
     origin_inertia = np.empty((n, 3, 3))
     for j in range(n):
         qx, qy, qz, qw = _qmul(frames[j, 3], frames[j, 4], frames[j, 5], frames[j, 6],
                                inertia_axes[j, 0], inertia_axes[j, 1], inertia_axes[j, 2],
                                inertia_axes[j, 3])
-        cx, cy, cz = _qrotate(frames[j, 3], frames[j, 4], frames[j, 5], frames[j, 6],
-                              coms[j, 0], coms[j, 1], coms[j, 2])
-        c = (frames[j, 0] + cx, frames[j, 1] + cy, frames[j, 2] + cz)
+        c = _world_com(frames, coms, j)
         cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2]
-        for r in range(3):
-            first[j, r] = masses[j] * c[r]
         for col in range(3):  # R diag(I) R^T, column by column, + m (|c|^2 E - c c^T)
             e = [0.0, 0.0, 0.0]
             e[col] = 1.0
@@ -529,9 +540,7 @@ def _mass_matrix_kernel(frames, parents, masses, coms, inertia, inertia_axes, ax
     for j in range(n - 1, -1, -1):
         k = parents[j]
         if k >= 0:
-            mass[k] += mass[j]
             for r in range(3):
-                first[k, r] += first[j, r]
                 for col in range(3):
                     origin_inertia[k, r, col] += origin_inertia[j, r, col]
     motion = np.zeros((n, 6))  # (omega, v0) of each joint's unit motion
