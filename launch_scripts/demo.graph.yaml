@@ -8,6 +8,7 @@ arguments:
   sequence: {default: asl_poses, description: "motion script (asl_poses, finger_sweep, fast_rotation, ...)"}
   subject_seed: {default: 0, description: the synthetic subject}
   noise: {default: 1.0, description: "sensor noise level (0 = clean)"}
+  rate: {default: 0.5, description: "playback speed of the take (1 = real time)"}
   output: {default: demo_recording, description: the bag directory the recorder creates}
 nodes:
   - name: depth_source
@@ -16,6 +17,10 @@ nodes:
       sequence: $(arg sequence)
       subject_seed: $(arg subject_seed)
       noise: $(arg noise)
+      # The synthetic camera renders every frame (~6 ms) on the cores the tracker needs: at
+      # half speed the tracker sees every frame, as it would behind a real camera's driver.
+      # rate:=1 plays the take in real time (the tracker then drops frames on 2 cores).
+      rate: $(arg rate)
       loop: false
     required: true  # the end of the take ends the demo
   - name: hand_tracker

@@ -33,16 +33,7 @@ def test_synthetic_camera_publishes_depth_info_and_matching_ground_truth(probe: 
     truth = probe.subscribe("/hand/ground_truth/joint_states", "sensor_msgs/msg/JointState")
     info = probe.subscribe("/camera/depth/camera_info", "sensor_msgs/msg/CameraInfo",
                            qos=rt.SENSOR_QOS)
-    proc = _source("sequence:=finger_sweep", "subject_seed:=4", "fps:=60.0")
-    try:
-        probe.wait_for_publishers("/camera/depth/image_raw", timeout=20)
-        probe.wait_for_messages("/camera/depth/image_raw", 10, timeout=20)
-        start, n0 = time.monotonic(), len(images)
-        probe.spin_for(3.0)
-        rate = (len(images) - n0) / (time.monotonic() - start)
-    finally:
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(15) == 0
+    rate = _delivered_rate(probe, images, "sequence:=finger_sweep", "subject_seed:=4", "fps:=60.0")
     print(f"depth_source delivered {rate:.1f} frames/s at fps:=60")
     assert rate >= 45.0  # the 60 fps capacity itself is measured by `handgrasp bench render`
     msg = images.messages[-1]
@@ -54,6 +45,26 @@ def test_synthetic_camera_publishes_depth_info_and_matching_ground_truth(probe: 
     image_stamps = {ns_from_stamp(m.header.stamp) for m in images.messages}
     assert sum(ns_from_stamp(m.header.stamp) in image_stamps for m in truth.messages) >= (
         len(truth.messages) - 5)
+
+
+def test_rate_slows_the_take_down(probe: TopicProbe) -> None:
+    images = probe.subscribe("/camera/depth/image_raw", "sensor_msgs/msg/Image", qos=rt.SENSOR_QOS)
+    rate = _delivered_rate(probe, images, "fps:=60.0", "rate:=0.25")
+    assert 10.0 <= rate <= 16.5, rate  # 60 x 0.25 = 15 frames/s
+
+
+def _delivered_rate(probe: TopicProbe, images, *args: str) -> float:
+    """Frames per second the camera started with ``args`` delivers over 3 s."""
+    proc = _source(*args)
+    try:
+        probe.wait_for_publishers("/camera/depth/image_raw", timeout=20)
+        probe.wait_for_messages("/camera/depth/image_raw", 10, timeout=20)
+        start, n0 = time.monotonic(), len(images)
+        probe.spin_for(3.0)
+        return (len(images) - n0) / (time.monotonic() - start)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(15) == 0
 
 
 def test_a_take_without_loop_ends_the_node_cleanly(probe: TopicProbe) -> None:

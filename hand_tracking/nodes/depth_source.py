@@ -41,9 +41,12 @@ class DepthSource(rt.Node):
         noise = p("noise", 1.0, rt.describe("sensor noise level (0 = clean, 1 = default)",
                                            float_range=(0.0, 10.0))).value
         fps = p("fps", 60.0, rt.describe("frames per second", float_range=(0.1, 1000.0))).value
+        rate = p("rate", 1.0, rt.describe(
+            "playback speed of the take (1 = real time; 0.5 = every frame, at half the pace)",
+            float_range=(0.01, 100.0))).value
         self.loop = p("loop", True, rt.describe("start the take again at its end")).value
         self.realtime = p("realtime", True, rt.describe(
-            "pace frames at fps (false: as fast as they render)")).value
+            "pace frames at fps x rate (false: as fast as they render)")).value
         background = p("background", True, rt.describe("render a desk and a torso")).value
         self.frame_id = p("frame_id", CAMERA_FRAME, rt.describe("optical frame of the camera")).value
         self.pubs = {topic: self.create_publisher(
@@ -62,10 +65,10 @@ class DepthSource(rt.Node):
             self.shape_pub = self.create_publisher(rt.get_message("handgrasp_msgs/msg/HandShape"),
                                                    GROUND_TRUTH_SHAPE_TOPIC, rt.LATCHED_QOS)
             self.shape_pub.publish(hand_shape(self.camera.alpha, self.camera.beta, time.time_ns()))
-            self.create_timer(1.0 / fps if self.realtime else 1e-4, self.publish_frame)
+            self.create_timer(1.0 / (fps * rate) if self.realtime else 1e-4, self.publish_frame)
             self.get_logger().info(
-                f"synthetic camera: '{sequence}' ({len(self.camera)} frames at {fps:g} fps), "
-                f"subject {seed}, noise {noise:g}")
+                f"synthetic camera: '{sequence}' ({len(self.camera)} frames at {fps:g} fps, "
+                f"played at x{rate:g}), subject {seed}, noise {noise:g}")
         elif self.mode == "relay":
             self.create_subscription(CameraInfo, "input/camera_info", self.on_info, rt.SENSOR_QOS)
             self.create_subscription(Image, "input/image_raw", self.on_image, rt.SENSOR_QOS)
