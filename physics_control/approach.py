@@ -9,8 +9,13 @@ link goes deeper into the object during closing than it is at the grasp, the clo
 (:func:`approach_then_close`), each finger with the least opening of :data:`OPENINGS` that keeps
 it clear; when no opening clears them behind the plan's palm path (the 110 mm cube's tripod: the
 palm's own descent carries the thumb 23 mm into the cube), the palm goes through a pre-grasp
-pose backed off from the object (:data:`PREGRASP_M`) and then straight in. An opening is signed: a thumb's joint-space closing direction need not point at the
-object (the 110 mm cube's tripod: opening the thumb back along it carries the tip deeper).
+pose backed off from the object (:data:`PREGRASP_M`) and then straight in. A link that touches
+while the palm still travels slides over the surface and drags the object (the 110 mm cube's
+thumb on its top face, carried by the palm for 3 cm: tipped 44 deg before the grasp), so such a
+path counts as unclear too (:func:`palm_drag`), and the pre-grasp may also back off along the
+object's normal at that link. An opening is signed: a thumb's joint-space closing direction
+need not point at the object (the 110 mm cube's tripod: opening the thumb back along it carries
+the tip deeper).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import pybullet as p
 from hand_tracking.model import JOINT_NAMES_33, POSE_33
 
 from .reference import Reference
+from .root import RootMount
 from .world import SimWorld
 
 #: share of the closing window in which the palm reaches its grasp pose (fingers held open)
@@ -38,6 +44,10 @@ PREGRASP_SHARE = 0.6
 SLACK = 0.001
 #: reference steps between kinematic checks
 CHECK_EVERY = 10
+#: how far (m) the palm may still travel to its grasp pose while a link already touches the
+#: object: a contact made earlier slides over the surface and drags the object (the 110 mm
+#: cube's thumb on its top face tipped it 44 deg before the grasp)
+DRAG_M = 0.005
 
 
 #: the fingers, by joint-name prefix (thumb, index, ...)
@@ -99,15 +109,13 @@ def _early_excess(world: SimWorld, q: np.ndarray, start: int, end: int) -> np.nd
     return (np.minimum(d[-1], 0.0) - d[:-1]).max(axis=0)
 
 
-def _early_touch(world: SimWorld, q: np.ndarray, start: int, end: int) -> bool:
-    """Whether a link goes deeper into the object before ``end`` than at ``end`` (+ SLACK)."""
-    return bool((_early_excess(world, q, start, end) > SLACK).any())
-
-
-def via_pregrasp(ref: Reference, centre: np.ndarray, distance: float) -> np.ndarray:
-    """``ref.q`` with the closing's palm path replaced: straight (root joints) to the grasp's palm
-    pose moved ``distance`` m away from ``centre`` (3,), then straight in to the grasp."""
-    start, end = ref.closing_steps
+def via_pregrasp(ref: Reference, centre: np.ndarray, distance: float,
+                 start: int | None = None) -> np.ndarray:
+    """``ref.q`` with the palm path from ``start`` (default: the closing's start) to the grasp
+    replaced: straight (root joints) to the grasp's palm pose moved ``distance`` m away from
+    ``centre`` (3,), then straight in to the grasp."""
+    first, end = ref.closing_steps
+    start = first if start is None else start
     positions, rotvecs = ref.mount.to_world(ref.q[end, :6])
     away = positions[0] - centre
     away /= max(float(np.linalg.norm(away)), 1e-9)
@@ -117,6 +125,42 @@ def via_pregrasp(ref: Reference, centre: np.ndarray, distance: float) -> np.ndar
     q[start:k + 1, :6] = q[start, :6] + np.linspace(0, 1, k - start + 1)[:, None] * (pre - q[start, :6])
     q[k:end + 1, :6] = pre + np.linspace(0, 1, end - k + 1)[:, None] * (q[end, :6] - pre)
     return q
+
+
+def clear_start(world: SimWorld, q: np.ndarray, start: int) -> int:
+    """The last step at or before ``start`` (every :data:`CHECK_EVERY` back, 0 at the earliest)
+    at which no link is inside the object: a reaching can end with a link already in it (the
+    110 mm cube's tripod and all_but_index: the thumb 4-9 mm into the top at the closing's start),
+    which no re-timing of the closing alone clears."""
+    for step in range(start, -1, -CHECK_EVERY):
+        if link_distances(world, q[step:step + 1]).min() >= 0:
+            return step
+    return 0
+
+
+def palm_drag(world: SimWorld, mount: RootMount, q: np.ndarray, start: int, end: int,
+              share: float = APPROACH_SHARE) -> float:
+    """How far (m) the palm of the re-timed ``q`` still has to go to its grasp pose while some
+    link is already inside the object (0: nothing touches before the palm arrives)."""
+    arrival = start + int(share * (end - start))
+    rows = np.arange(start, arrival, CHECK_EVERY)
+    if len(rows) == 0:
+        return 0.0
+    touching = link_distances(world, q[rows]).min(axis=1) < 0
+    positions, _ = mount.to_world(q[rows[touching]][:, :6])
+    goal, _ = mount.to_world(q[arrival, :6])
+    return float(np.linalg.norm(positions - goal, axis=1).max(initial=0.0))
+
+
+def outward_normal(world: SimWorld, q: np.ndarray, link: int) -> np.ndarray:
+    """The object's outward normal (3,) at collision link ``link``'s closest point with the
+    hand at ``q`` (33,): the direction that link should come in along."""
+    world.reset_hand(q)
+    near = p.getClosestPoints(world.hand, world.body, 0.02, linkIndexA=int(world.links[link]),
+                              physicsClientId=world.client)
+    if not near:
+        return np.zeros(3)
+    return np.array(min(near, key=lambda c: c[8])[7])
 
 
 def _fingers_opened(world: SimWorld, q: np.ndarray, start: int,
@@ -139,20 +183,32 @@ def _fingers_opened(world: SimWorld, q: np.ndarray, start: int,
 def guarded_closing(world: SimWorld, ref: Reference) -> Reference:
     """``ref`` as it is if its closing touches nothing early; else re-timed behind the plan's
     palm path or, if that cannot be cleared, the first clear of the pre-grasp paths (the least
-    deep if none is), each finger with its own opening. The hand is left at ``ref.q[0]``."""
+    deep if none is), each finger with its own opening. A path is clear when no link goes deeper
+    than at the grasp (+ :data:`SLACK`) and none touches while the palm has more than
+    :data:`DRAG_M` to go; the pre-grasp poses back off from the object's centre, then along the
+    outward normal at the deepest early link (it then comes in onto its face instead of sliding
+    over it). The re-timed window starts where no link is inside the object yet
+    (:func:`clear_start`). The hand is left at ``ref.q[0]``."""
     start, end = ref.closing_steps
     try:
-        if not _early_touch(world, ref.q, start, end):
+        start = clear_start(world, ref.q, start)
+        excess = _early_excess(world, ref.q, start, end)
+        if not (excess > SLACK).any():
             return ref
         centre = world.object_state().position
+        position, _ = ref.mount.to_world(ref.q[end, :6])
+        along = position[0] - outward_normal(world, ref.q[end], int(excess.argmax()))
         best = None
-        for palm in [ref.q] + [via_pregrasp(ref, centre, d) for d in PREGRASP_M]:
+        for palm in [ref.q] + [via_pregrasp(ref, c, d, start) for c in (centre, along)
+                               for d in PREGRASP_M]:
             openings, worst = _fingers_opened(world, palm, start, end)
-            if best is None or worst < best[2]:
-                best = (palm, openings, worst)
-            if worst <= SLACK:
+            q = approach_then_close(palm, start, end, APPROACH_SHARE, openings)
+            drag = palm_drag(world, ref.mount, q, start, end)
+            miss = max(worst - SLACK, 0.0) + max(drag - DRAG_M, 0.0)
+            if best is None or miss < best[1]:
+                best = (q, miss)
+            if miss == 0.0:
                 break
-        q = approach_then_close(best[0], start, end, APPROACH_SHARE, best[1])
-        return replace(ref, q=q, qd=np.gradient(q, ref.dt, axis=0))
+        return replace(ref, q=best[0], qd=np.gradient(best[0], ref.dt, axis=0))
     finally:
         world.reset_hand(ref.q[0])

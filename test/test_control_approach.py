@@ -9,8 +9,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from grasp_synthesis.objects import parse_object_spec
-from physics_control.approach import (PREGRASP_SHARE, _early_touch, finger_columns,
-                                      approach_then_close, guarded_closing, via_pregrasp)
+from physics_control.approach import (DRAG_M, PREGRASP_SHARE, SLACK, _early_excess,
+                                      approach_then_close, clear_start, finger_columns,
+                                      guarded_closing, link_distances, palm_drag, via_pregrasp)
 from physics_control.episode import Episode
 from physics_control.evaluation import lift_plan
 from physics_control.fixture import power_grasp_plan
@@ -48,10 +49,42 @@ def test_a_clear_closing_is_kept_and_an_early_touch_is_re_timed(reference) -> No
         bump = np.sin(np.pi * np.clip((np.arange(len(q)) - start) / (end - start), 0, 1))
         q[:, 6:] += 0.6 * bump[:, None] * (q[end, 6:] - q[start, 6:])
         swept = dataclasses.replace(ref, q=q)
-        assert _early_touch(world, q, start, end)
+        assert (_early_excess(world, q, start, end) > SLACK).any()
         guarded = guarded_closing(world, swept)
-        assert guarded is not swept and not _early_touch(world, guarded.q, start, end)
+        assert guarded is not swept
+        assert not (_early_excess(world, guarded.q, start, end) > SLACK).any()
         np.testing.assert_allclose(guarded.q[end], q[end])
+    finally:
+        world.close()
+
+
+def test_a_reaching_that_ends_inside_the_object_moves_the_window_back(reference) -> None:
+    obj, ref = reference
+    start, end = ref.closing_steps
+    world = SimWorld(obj, ref.mount, ref.object_pose[0], dt=ref.dt)
+    try:
+        assert clear_start(world, ref.q, start) == start
+        # the reaching's last 30 steps overshoot the grasp into the cube
+        q = ref.q.copy()
+        q[start - 30:start + 1, 6:] = q[end, 6:] + 0.6 * (q[end, 6:] - q[start, 6:])
+        earlier = clear_start(world, q, start)
+        assert earlier < start - 30 and link_distances(world, q[earlier:earlier + 1]).min() >= 0
+    finally:
+        world.close()
+
+
+def test_a_touch_while_the_palm_still_travels_is_re_timed_without_drag(reference) -> None:
+    obj, ref = reference
+    start, end = ref.closing_steps
+    world = SimWorld(obj, ref.mount, ref.object_pose[0], dt=ref.dt)
+    try:
+        # the palm comes 4 cm straight in with the fingers already closed: they touch and slide
+        q = via_pregrasp(ref, ref.object_pose[end, :3], 0.04)
+        q[start:end + 1, 6:] = q[end, 6:]
+        assert palm_drag(world, ref.mount, q, start, end, share=1.0) > DRAG_M
+        guarded = guarded_closing(world, dataclasses.replace(ref, q=q))
+        assert palm_drag(world, ref.mount, guarded.q, clear_start(world, q, start), end) <= DRAG_M
+        np.testing.assert_allclose(guarded.q[end], q[end], atol=1e-12)
     finally:
         world.close()
 
