@@ -54,6 +54,12 @@ CANDIDATES, AUTO_CANDIDATES = 12, 6
 #: auto compares the closing depth of at most this many passing candidates (each costs its IK;
 #: with all six, a 110 mm cube whose every candidate dips took ~256 ms, over the 220 ms budget)
 AUTO_PASSING = 3
+#: a two-contact grip resists gravity's torque about the line through its contacts only by the
+#: pads' torsion: ~2 pads x 3 object weights of normal force x 5 mm of torsion lever x friction
+#: (the physics controller's grip: 6 weights shared, the pads' spinning friction), so auto passes
+#: over a pinch whose gravity lever about that line exceeds this (m) times the friction
+#: coefficient (the teddy's pinch at seed 2: 26.7 mm at friction 0.5 turned out of its pads)
+PINCH_LEVER_M = 0.03
 #: a candidate that misses the acceptance by less than this (mm) gets a second IK round
 _RETRY_MM = 4.0
 _LIFT = 0.10
@@ -235,11 +241,16 @@ class Synthesizer:
         ties, such as several that never penetrate, go to the first tried) among the first
         :data:`AUTO_PASSING` that pass: the acceptance checks the grasp pose only, and a
         closing that sweeps a finger through the object pushes it before the grasp (what the
-        physics lifts of the set's candidates showed)."""
-        best, passing = None, []
+        physics lifts of the set's candidates showed). With ``clearest``, a pinch that gravity
+        would twist out of its pads (:func:`pinch_lever`, :data:`PINCH_LEVER_M`) is returned
+        only if nothing else passes."""
+        best, passing, twisting = None, [], []
         for attempt in self.attempts(obj, grips, weights, seed, yaw0, refine, candidates,
                                      retry_screened):
             if not attempt.reason:
+                if clearest and pinch_lever(obj, attempt.contacts) > PINCH_LEVER_M * obj.friction:
+                    twisting.append(attempt)
+                    continue
                 if not clearest or self.closing_depth_mm(obj, attempt) == 0.0:
                     return attempt  # nothing later can be clearer
                 passing.append(attempt)
@@ -249,7 +260,7 @@ class Synthesizer:
                 best = attempt
         if passing:
             return min(passing, key=lambda a: self.closing_depth_mm(obj, a))
-        return best
+        return twisting[0] if twisting else best
 
     def attempts(self, obj: GraspObject, grips: str | tuple[str, ...], weights: Weights = Weights(),
                  seed: int = 0, yaw0: float = 0.0, refine: bool = True,
@@ -499,6 +510,18 @@ def _failure_reason(grip: str, penetration_mm: float, distance: np.ndarray,
     return (f"penetration {penetration_mm:.2f} mm, farthest contact {distance_mm.max():.2f} mm"
             + (f" ({off} mm off)" if off else "")
             + f", LP {'feasible' if feasible else 'infeasible'}")
+
+
+def pinch_lever(obj: GraspObject, contacts: tuple[Contact, ...]) -> float:
+    """Gravity's lever (m) about the line through a two-contact grip's surface points: the
+    torque the object's weight has about that line, per newton; 0 for grips with more
+    contacts, whose other contacts carry that torque."""
+    if len(contacts) != 2:
+        return 0.0
+    a, b = (np.asarray(c.surface_point, dtype=float) for c in contacts)
+    axis = (b - a) / max(float(np.linalg.norm(b - a)), 1e-12)
+    down = np.array([0.0, 0.0, -1.0])
+    return abs(float(axis @ np.cross(np.asarray(obj.center_of_mass) - a, down)))
 
 
 def _miss(attempt: _Attempt) -> float:

@@ -11,10 +11,10 @@ from grasp_synthesis.grips import GRIPS
 from grasp_synthesis.hand import palm_transform, with_palm
 from grasp_synthesis.ik import refine_grasp
 from grasp_synthesis.objects import parse_object_spec
-from grasp_synthesis.plan import GraspSynthesisError
+from grasp_synthesis.plan import Contact, GraspSynthesisError
 from grasp_synthesis.sdf import exact_signed_distance
-from grasp_synthesis.synthesis import (AUTO_CANDIDATES, AUTO_GRIPS, _yaw_frame,
-                                       default_synthesizer, synthesize)
+from grasp_synthesis.synthesis import (AUTO_CANDIDATES, AUTO_GRIPS, PINCH_LEVER_M, _yaw_frame,
+                                       default_synthesizer, pinch_lever, synthesize)
 from hand_tracking.model import BONE_NAMES
 from handgrasp.cli import main
 
@@ -121,6 +121,37 @@ def test_auto_keeps_the_passing_grasp_whose_closing_goes_least_deep() -> None:
     plan = synthesize(obj, "auto")
     assert plan.grip == clearest.grip
     assert np.isclose(plan.closing_max_penetration_mm, min(depths))
+
+
+def test_a_pinchs_gravity_lever_is_the_com_offset_across_its_axis() -> None:
+    obj = parse_object_spec("cube:0.07")
+    com = np.asarray(obj.center_of_mass)
+
+    def pads(*points) -> tuple[Contact, ...]:
+        return tuple(Contact("thumb_distal", np.zeros(3), com + np.asarray(p)) for p in points)
+
+    assert pinch_lever(obj, pads((-0.035, 0, 0), (0.035, 0, 0))) == pytest.approx(0.0)
+    # an axis 10 mm beside the centre of mass: the weight turns the object about it
+    assert pinch_lever(obj, pads((-0.035, 0.01, 0), (0.035, 0.01, 0))) == pytest.approx(0.01)
+    # 10 mm above it: the weight pulls straight down through the axis' plane, no torque
+    assert pinch_lever(obj, pads((-0.035, 0, 0.01), (0.035, 0, 0.01))) == pytest.approx(0.0)
+    assert pinch_lever(obj, pads((-0.035, 0.01, 0), (0.035, 0.01, 0), (0, 0.035, 0))) == 0.0
+
+
+def test_auto_passes_over_a_pinch_that_gravity_would_twist_out_of_its_pads() -> None:
+    """The teddy at seed 2: the first passing candidate is a pinch 26.7 mm beside the centre of
+    mass at friction 0.5 (it turned out of the pads in the physics lift); auto takes another."""
+    synth = default_synthesizer()
+    obj = parse_object_spec("urdf:teddy_vhacd.urdf")
+    grips = tuple(synth.rank_grips(obj)[:AUTO_GRIPS])
+    options = dict(seed=2, candidates=AUTO_CANDIDATES, retry_screened=False)
+    passing = [a for a in synth.attempts(obj, grips, **options) if not a.reason]
+    bound = PINCH_LEVER_M * obj.friction
+    assert pinch_lever(obj, passing[0].contacts) > bound
+    chosen = synth.close(obj, grips, clearest=True, **options)
+    assert not chosen.reason and pinch_lever(obj, chosen.contacts) <= bound
+    # a requested grip is not screened
+    assert np.array_equal(synth.close(obj, grips, **options).q, passing[0].q)
 
 
 def test_whole_finger_grips_may_touch_with_any_phalanx_on_the_palm_side() -> None:
