@@ -9,7 +9,7 @@ from hand_tracking.model.skeleton import POSE_27
 from hand_tracking.render.rasterizer import render_depth
 from hand_tracking.synth.depth_camera import SyntheticDepthCamera
 from hand_tracking.tracking import kernels, reference
-from hand_tracking.tracking.icp import ArticulatedICP, ICPConfig
+from hand_tracking.tracking.icp import STAGES, ArticulatedICP, ICPConfig
 from hand_tracking.tracking.segmentation import WristHint, empty_segmentation, segment_hand
 
 
@@ -246,6 +246,28 @@ def test_an_iteration_poses_only_the_hand(scene):
         np.testing.assert_array_equal(x, y)
     for x, y in zip(icp.iteration_system(q, hand, seg, q), icp.iteration_system(q, full, seg, q)):
         np.testing.assert_array_equal(x, y)
+
+
+def test_refine_is_step_after_step_in_one_call(scene):
+    """refine's GIL-free iterations give exactly ``step`` repeated, every stage timed; a
+    singular system (no smoothness or silhouette term, nothing matched) takes that iteration by
+    ``step``'s least squares."""
+    take, frame, seg = scene[1.0]
+    far = seg._replace(points=seg.points + [0.0, 0.0, 1.0])  # a metre behind: no pairs
+    lone = ICPConfig(smoothness_weight=0.0, silhouette_weight=0.0)
+    for config, observation in ((ICPConfig(), seg), (lone, far)):
+        icp = ArticulatedICP(take.hand, take.camera, take.model.faces, config)
+        q0, q_prev = _perturbed(frame.pose, 95), _perturbed(frame.pose, 96, 0.5)
+        q = q0
+        for _ in range(4):
+            q = icp.step(q, observation, q_prev)
+        result = icp.refine(q0, observation, q_prev, iterations=4)
+        np.testing.assert_array_equal(result.pose, q)
+        assert result.iterations == 4 and result.depth_error_mm == icp.depth_error(q, observation)
+        assert all(result.timings_ms[stage] > 0 for stage in STAGES)
+    a, b = icp.iteration_system(q0, icp.pose_hand(q0), far, q_prev)
+    assert not kernels.damped_step(a, b, lone.damping, np.ones(27), np.empty(27))  # singular
+    assert not np.array_equal(q, q0)  # least squares moved the joints outside their limits
 
 
 def test_refined_joint_angles_stay_within_their_limits(scene):

@@ -73,6 +73,12 @@ class MeshRasterizer:
         self._intrinsics = (camera.fx, camera.fy, camera.cx, camera.cy, camera.width,
                             camera.height, self.near_m)
 
+    @property
+    def kernel_args(self) -> tuple:
+        """(faces, fx, fy, cx, cy, width, height, near): this renderer as its numba kernel
+        ``_render`` takes it after the vertices, for fused kernels elsewhere."""
+        return (self.faces, *self._intrinsics)
+
     def render(self, vertices: np.ndarray) -> RenderResult:
         """Depth (mm), triangle-id and vertex-id buffers of the mesh at these vertices."""
         depth, tri, vid, _ = self._render(vertices, True, False)

@@ -23,11 +23,13 @@ Energy (Eq. II.21): ``lambda1 E_data + lambda2 E_smoothness + lambda3 E_joint`` 
 Gauss-Newton (Eq. II.27) with the analytic pose Jacobian, correspondences rebuilt every
 iteration. The depth error E_d (Eq. II.19) of the result decides success: ``E_d < tau``.
 
-An iteration is three GIL-free numba calls (``kernels``): the hand posed (forward kinematics,
+An iteration is three numba kernels (``kernels``): the hand posed (forward kinematics,
 skinning, normals); the correspondences and the whole Gauss-Newton system, each matched
 vertex's 3x27 Jacobian built inline on only the DoFs that move it and accumulated into J^T J
 and J^T r, never stored (``reference.unfused_normal_equations`` is the two-pass way through
-``SubjectHand.pose_jacobian``); the damped step.
+``SubjectHand.pose_jacobian``); the damped step. ``refine`` runs all its iterations in one
+GIL-free call (``kernels.gauss_newton_iterations``), which times the three stages itself:
+candidates refined in threads then never wait for each other's Python.
 
 Only the hand is matched and rendered: the vertices whose rest position lies on the finger side
 of the wrist plane (the model's forearm stub is cut as the segmentation cuts the data).
@@ -167,9 +169,21 @@ class ArticulatedICP:
         self._hand_faces = np.ascontiguousarray(self._model_faces[touching])
         self._hand_posed = np.union1d(self.vertex_ids, self._hand_faces.ravel()).astype(np.int64)
         self._face_vertices = np.unique(self.faces).astype(np.int64)  # what E_d renders
-        self._rasterizer = MeshRasterizer(camera, self.faces, subject.model.n_vertices)
+        # what E_d renders (kernels.depth_error_at): the hand's faces with this camera
+        self._render_args = MeshRasterizer(camera, self.faces, subject.model.n_vertices).kernel_args
         self._limits = (np.ascontiguousarray(POSE_27.lower, dtype=float),
                         np.ascontiguousarray(POSE_27.upper, dtype=float))
+        # what ``kernels.gauss_newton_iterations`` takes of the subject, camera and config
+        self._iteration_model = (*chain.kernel_arrays, self._local, self._bones, self._weights,
+                                 self._hand_faces, self._hand_posed, self.vertex_ids,
+                                 *self._limits, self._max_step, *self._groups)
+        cam, cfg = camera, config
+        self._iteration_params = (
+            float(cam.fx), float(cam.fy), float(cam.cx), float(cam.cy), int(cam.height),
+            int(cam.width), int(cfg.window) // 2, float(cfg.max_distance_mm / _MM) ** 2,
+            float(cfg.min_normal_cos), float(cfg.point_to_point), float(cfg.point_to_plane),
+            float(cfg.silhouette_weight), float(cfg.data_weight * _MM**2),
+            float(cfg.smoothness_weight), float(cfg.limit_weight), float(cfg.damping))
 
     # -- the pieces of one iteration --------------------------------------------------------------
     def pose_model(self, q: np.ndarray) -> _Posed:
@@ -299,11 +313,10 @@ class ArticulatedICP:
 
     def depth_error(self, q: np.ndarray, observation: Segmentation) -> float:
         """E_d of Eq. II.19 (mm): the rendered hand against the observed frame."""
-        vertices = kernels.skin_vertices(POSE_27.check(q), *self._model_args[:-1], self._face_vertices)
-        rendered, (row0, col0) = self._rasterizer.render_depth_crop(vertices)
-        return float(kernels.depth_error(rendered, row0, col0, observation.depth_mm,
-                                         observation.mask, _mask_box(observation),
-                                         float(self.config.depth_clamp_mm))[0])
+        return float(kernels.depth_error_at(
+            POSE_27.check(q), *self._model_args[:-1], self._face_vertices, *self._render_args,
+            observation.depth_mm, observation.mask, _mask_box(observation),
+            float(self.config.depth_clamp_mm)))
 
     # -- the whole refinement ---------------------------------------------------------------------
     def refine(self, q_init: np.ndarray, observation: Segmentation, q_prev: np.ndarray | None = None,
@@ -311,12 +324,12 @@ class ArticulatedICP:
         """Refine ``q_init`` (27,) against ``observation``; ``q_prev`` is the previous frame's pose
         when that frame was tracked (the smoothness reference; else ``q_init`` is)."""
         q = POSE_27.check(q_init).copy()
-        q_ref = q.copy() if q_prev is None else POSE_27.check(q_prev, "q_prev")
+        q_ref = (q.copy() if q_prev is None
+                 else np.ascontiguousarray(POSE_27.check(q_prev, "q_prev")))
         n_iter = self.config.iterations if iterations is None else int(iterations)
         timer = _Timer()
         if not observation.empty:
-            for _ in range(n_iter):
-                q = self.step(q, observation, q_ref, timer)
+            self._iterate(q, q_ref, n_iter, observation, timer)
             timer.last = time.perf_counter()
             error = self.depth_error(q, observation)
             timer.lap("depth_error")
@@ -324,6 +337,26 @@ class ArticulatedICP:
             error, n_iter = np.inf, 0
         return ICPResult(q, error, bool(error < self.config.success_threshold_mm), n_iter,
                          timer.totals)
+
+    def _iterate(self, q: np.ndarray, q_ref: np.ndarray, n_iter: int, observation: Segmentation,
+                 timer: _Timer) -> None:
+        """``n_iter`` times ``q = self.step(q, ...)``, in place and GIL-free
+        (``kernels.gauss_newton_iterations``); an iteration whose system is singular is taken
+        here by ``step``'s least squares. Each stage's time is added to the timer."""
+        sil = observation.silhouette
+        frame = (observation.points, observation.pixels, observation.normals, sil.mask,
+                 sil.nearest, int(sil.origin[0]), int(sil.origin[1]))
+        stage_ns = np.zeros(3, dtype=np.int64)
+        done = 0
+        while done < n_iter:
+            done += kernels.gauss_newton_iterations(q, q_ref, n_iter - done, self._iteration_model,
+                                                    frame, self._iteration_params, stage_ns)
+            if done < n_iter:
+                timer.last = time.perf_counter()
+                q[:] = self.step(q, observation, q_ref, timer)
+                done += 1
+        for stage, ns in zip(STAGES, stage_ns):
+            timer.totals[stage] += int(ns) * 1e-6
 
 
 def _mask_box(observation: Segmentation) -> np.ndarray:

@@ -10,9 +10,32 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from hand_tracking.model.kinematics import _left_jacobian, fk_solve
 from hand_tracking.model.skinning import _skin_kernel, skin_vertex
+from hand_tracking.render.rasterizer import _render
+
+
+@intrinsic
+def _monotonic_ns(typingctx):
+    """CLOCK_MONOTONIC in nanoseconds (libc's clock_gettime, ~40 ns a call): a stage clock for
+    kernels that run several stages in one call. The symbol is resolved by name when the
+    kernel is loaded, so kernels using it stay cacheable."""
+    def codegen(context, builder, signature, args):
+        i32, i64 = ir.IntType(32), ir.IntType(64)
+        timespec = ir.LiteralStructType([i64, i64])
+        clock_gettime = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(i32, [i32, timespec.as_pointer()]), "clock_gettime")
+        now = cgutils.alloca_once(builder, timespec)
+        builder.call(clock_gettime, [ir.Constant(i32, 1), now])  # 1: CLOCK_MONOTONIC on Linux
+        seconds = builder.load(builder.gep(now, [ir.Constant(i32, 0), ir.Constant(i32, 0)]))
+        nanoseconds = builder.load(builder.gep(now, [ir.Constant(i32, 0), ir.Constant(i32, 1)]))
+        return builder.add(builder.mul(seconds, ir.Constant(i64, 1_000_000_000)), nanoseconds)
+    return types.int64(), codegen
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -635,6 +658,68 @@ def iteration_system(q, q_ref, lower, upper, points, pixels, data_normals, verti
                         group_cols, group_size, carried, w_point, w_plane, sil_weight, sil_target,
                         w_sil, data_scale, w_smooth, w_limit, a, b)
     return a, b
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def depth_error_at(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones, weights,
+                   face_vertices, faces, fx, fy, cx, cy, width, height, near, observed, hand_mask,
+                   mask_box, clamp):
+    """``depth_error`` of the model at pose q in one call: ``skin_vertices`` of the faces'
+    vertices, their depth rendered over the crop they can cover (``rasterizer._render``, as
+    ``MeshRasterizer.render_depth_crop``), then compared. inf when a vertex is not finite."""
+    vertices = skin_vertices(q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones,
+                             weights, face_vertices)
+    rendered, _, _, row0, col0, finite = _render(vertices, faces, fx, fy, cx, cy, width, height,
+                                                 near, False, True)
+    if not finite:
+        return np.inf
+    return depth_error(rendered, row0, col0, observed, hand_mask, mask_box, clamp)[0]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def gauss_newton_iterations(q, q_ref, n_iter, model, observation, params, stage_ns):
+    """Up to ``n_iter`` iterations of ``ArticulatedICP.step`` on q (27,), in place, in one
+    GIL-free call: ``pose_hand``, ``iteration_system``, ``damped_step``, the joint limits. The
+    time of each stage is added to stage_ns (3,) int64 ns (the first three ``icp.STAGES``).
+
+    model: the chain's ``kernel_arrays``, local, bones, weights, the hand's faces and posed
+    vertices, the candidate vertex ids, lower, upper, max_step and ``vertex_dof_groups``;
+    observation: points, pixels, normals, the silhouette's mask, nearest and origin row, col;
+    params: fx, fy, cx, cy, height, width, half window, max_dist2, min_cos, w_point, w_plane,
+    w_sil, data_scale, w_smooth, w_limit, damping. Returns the iterations done: fewer than
+    ``n_iter`` when a system is singular (q is left where that iteration started: the caller
+    takes its step by least squares).
+    """
+    (parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones, weights, hand_faces,
+     hand_posed, candidates, lower, upper, max_step, order, group_start, group_cols, group_size,
+     carried) = model
+    points, pixels, data_normals, sil_mask, sil_nearest, sil_row0, sil_col0 = observation
+    (fx, fy, cx, cy, height, width, half_window, max_dist2, min_cos, w_point, w_plane, w_sil,
+     data_scale, w_smooth, w_limit, damping) = params
+    delta = np.empty(q.shape[0])
+    for done in range(n_iter):
+        start = _monotonic_ns()
+        vertices, normals, rot, trans, w_axes, w_orig = pose_hand(
+            q, parents, rest_rot, rest_off, kinds, axes, bone_dofs, local, bones, weights,
+            hand_faces, hand_posed)
+        posed = _monotonic_ns()
+        a, b = iteration_system(
+            q, q_ref, lower, upper, points, pixels, data_normals, vertices, normals, candidates,
+            fx, fy, cx, cy, height, width, half_window, max_dist2, min_cos, sil_mask, sil_nearest,
+            sil_row0, sil_col0, local, bones, weights, rot, trans, kinds, axes, w_axes, w_orig,
+            order, group_start, group_cols, group_size, carried, w_point, w_plane, w_sil,
+            data_scale, w_smooth, w_limit)
+        built = _monotonic_ns()
+        solved = damped_step(a, b, damping, max_step, delta)
+        if solved:
+            for k in range(q.shape[0]):
+                q[k] = min(max(q[k] + delta[k], lower[k]), upper[k])
+        stage_ns[0] += posed - start
+        stage_ns[1] += built - posed
+        stage_ns[2] += _monotonic_ns() - built
+        if not solved:
+            return done
+    return n_iter
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
