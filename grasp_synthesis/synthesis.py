@@ -60,6 +60,10 @@ AUTO_PASSING = 3
 #: over a pinch whose gravity lever about that line exceeds this (m) times the friction
 #: coefficient (the teddy's pinch at seed 2: 26.7 mm at friction 0.5 turned out of its pads)
 PINCH_LEVER_M = 0.03
+#: auto also passes over a candidate in which no other contact's outward normal is within 60 deg
+#: of opposing the thumb pad's (cosine below this): its squeeze then rests on friction alone
+#: (random 002's all_but_index at seed 2: the fingers on top, 0.14, slid out of the grip)
+THUMB_OPPOSITION = 0.5
 #: a candidate that misses the acceptance by less than this (mm) gets a second IK round
 _RETRY_MM = 4.0
 _LIFT = 0.10
@@ -241,15 +245,14 @@ class Synthesizer:
         ties, such as several that never penetrate, go to the first tried) among the first
         :data:`AUTO_PASSING` that pass: the acceptance checks the grasp pose only, and a
         closing that sweeps a finger through the object pushes it before the grasp (what the
-        physics lifts of the set's candidates showed). With ``clearest``, a pinch that gravity
-        would twist out of its pads (:func:`pinch_lever`, :data:`PINCH_LEVER_M`) is returned
-        only if nothing else passes."""
-        best, passing, twisting = None, [], []
+        physics lifts of the set's candidates showed). With ``clearest``, a candidate that holds
+        poorly (:func:`_holds_poorly`) is returned only if nothing else passes."""
+        best, passing, poor = None, [], []
         for attempt in self.attempts(obj, grips, weights, seed, yaw0, refine, candidates,
                                      retry_screened):
             if not attempt.reason:
-                if clearest and pinch_lever(obj, attempt.contacts) > PINCH_LEVER_M * obj.friction:
-                    twisting.append(attempt)
+                if clearest and _holds_poorly(obj, attempt):
+                    poor.append(attempt)
                     continue
                 if not clearest or self.closing_depth_mm(obj, attempt) == 0.0:
                     return attempt  # nothing later can be clearer
@@ -260,7 +263,7 @@ class Synthesizer:
                 best = attempt
         if passing:
             return min(passing, key=lambda a: self.closing_depth_mm(obj, a))
-        return twisting[0] if twisting else best
+        return poor[0] if poor else best
 
     def attempts(self, obj: GraspObject, grips: str | tuple[str, ...], weights: Weights = Weights(),
                  seed: int = 0, yaw0: float = 0.0, refine: bool = True,
@@ -522,6 +525,27 @@ def pinch_lever(obj: GraspObject, contacts: tuple[Contact, ...]) -> float:
     axis = (b - a) / max(float(np.linalg.norm(b - a)), 1e-12)
     down = np.array([0.0, 0.0, -1.0])
     return abs(float(axis @ np.cross(np.asarray(obj.center_of_mass) - a, down)))
+
+
+def thumb_opposition(contacts: tuple[Contact, ...], normals: np.ndarray) -> float:
+    """How squarely another contact opposes the thumb pad: the largest -n_thumb . n_k over the
+    other contacts' outward normals (1: straight across; 1.0 when there is no thumb pad or no
+    other contact, nothing to judge)."""
+    bones = [c.bone for c in contacts]
+    if "thumb_distal" not in bones or len(bones) < 2:
+        return 1.0
+    n = np.asarray(normals, dtype=float)
+    n = n / np.linalg.norm(n, axis=1, keepdims=True)
+    t = bones.index("thumb_distal")
+    return float(max(-n[t] @ n[k] for k in range(len(n)) if k != t))
+
+
+def _holds_poorly(obj: GraspObject, attempt: _Attempt) -> bool:
+    """Whether auto keeps a passing candidate only as a last resort: a pinch gravity would twist
+    out of its pads (:data:`PINCH_LEVER_M`) or a thumb nothing opposes
+    (:data:`THUMB_OPPOSITION`)."""
+    return (pinch_lever(obj, attempt.contacts) > PINCH_LEVER_M * obj.friction
+            or thumb_opposition(attempt.contacts, attempt.normals) < THUMB_OPPOSITION)
 
 
 def _miss(attempt: _Attempt) -> float:

@@ -13,8 +13,9 @@ from grasp_synthesis.ik import refine_grasp
 from grasp_synthesis.objects import parse_object_spec
 from grasp_synthesis.plan import Contact, GraspSynthesisError
 from grasp_synthesis.sdf import exact_signed_distance
-from grasp_synthesis.synthesis import (AUTO_CANDIDATES, AUTO_GRIPS, PINCH_LEVER_M, _yaw_frame,
-                                       default_synthesizer, pinch_lever, synthesize)
+from grasp_synthesis.synthesis import (AUTO_CANDIDATES, AUTO_GRIPS, PINCH_LEVER_M,
+                                       THUMB_OPPOSITION, _yaw_frame, default_synthesizer,
+                                       pinch_lever, synthesize, thumb_opposition)
 from hand_tracking.model import BONE_NAMES
 from handgrasp.cli import main
 
@@ -152,6 +153,31 @@ def test_auto_passes_over_a_pinch_that_gravity_would_twist_out_of_its_pads() -> 
     assert not chosen.reason and pinch_lever(obj, chosen.contacts) <= bound
     # a requested grip is not screened
     assert np.array_equal(synth.close(obj, grips, **options).q, passing[0].q)
+
+
+def test_the_thumbs_opposition_is_its_most_opposed_contact() -> None:
+    pads = tuple(Contact(b, np.zeros(3), np.zeros(3))
+                 for b in ("thumb_distal", "middle_distal", "ring_distal"))
+    across = np.array([[0, 1.0, 0], [0, -1.0, 0], [0, 0, 1.0]])
+    assert thumb_opposition(pads, across) == pytest.approx(1.0)
+    # the fingers on the top face, the thumb on a side: nothing squeezes back
+    on_top = np.array([[0, 1.0, 0], [0.3, 0, 1.0], [-0.3, 0, 1.0]])
+    assert thumb_opposition(pads, on_top) == pytest.approx(0.0)
+    assert thumb_opposition(pads[1:], on_top[1:]) == 1.0  # no thumb pad: not judged
+
+
+def test_auto_passes_over_a_thumb_that_nothing_opposes() -> None:
+    """random 002 at seed 2: auto's clearest candidate had the fingers on the object's top and
+    the thumb on its side (opposition 0.14; it slid out in the physics lift)."""
+    synth = default_synthesizer()
+    obj = parse_object_spec("urdf:random_urdfs/002/002.urdf")
+    grips = tuple(synth.rank_grips(obj)[:AUTO_GRIPS])
+    options = dict(seed=2, candidates=AUTO_CANDIDATES, retry_screened=False)
+    passing = [a for a in synth.attempts(obj, grips, **options) if not a.reason]
+    assert any(thumb_opposition(a.contacts, a.normals) < THUMB_OPPOSITION for a in passing)
+    chosen = synth.close(obj, grips, clearest=True, **options)
+    assert not chosen.reason
+    assert thumb_opposition(chosen.contacts, chosen.normals) >= THUMB_OPPOSITION
 
 
 def test_whole_finger_grips_may_touch_with_any_phalanx_on_the_palm_side() -> None:
