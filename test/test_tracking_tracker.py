@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import threadpoolctl  # installed with scikit-learn
 
+from hand_tracking.model.skeleton import POSE_27
 from hand_tracking.synth.depth_camera import SyntheticDepthCamera
 from hand_tracking.evaluation.run import evaluate
 from hand_tracking.evaluation.takes import synthetic_take
@@ -101,6 +102,31 @@ def test_extra_candidates_are_refined(take, tracker):
         tracker.track(frame.depth_mm, extra_candidates=[np.zeros(5)])
 
 
+def test_the_previous_pose_is_carried_on_at_its_velocity(take, tracker):
+    """After two tracked frames the pool starts from their constant-velocity prediction at the
+    new frame's time (capped at 3 of their steps); after a lost frame, or with prediction off,
+    from the previous pose."""
+    frames = [take.frame(i) for i in range(3)]
+    first = tracker.track(frames[0].depth_mm, [frames[0].pose], stamp_s=10.0)
+    second = tracker.track(frames[1].depth_mm, stamp_s=10.1)
+    assert first.tracked and second.tracked
+    step = second.pose - first.pose
+    observation = segment_hand(frames[2].depth_mm, take.camera)
+    for stamp, ratio in ((10.15, 0.5), (10.2, 1.0), (11.0, 3.0)):
+        expected = np.clip(second.pose + ratio * step, POSE_27.lower, POSE_27.upper)
+        np.testing.assert_allclose(tracker.candidate_pool(observation, stamp_s=stamp)[0], expected)
+    third = tracker.track(frames[2].depth_mm)  # no stamp: one step on
+    assert third.tracked and tracker.predicted_pose(10.3) is not None
+    tracker.track(np.zeros((3, 3)))  # a bad frame loses the hand
+    assert tracker.predicted_pose(10.4) is None
+    with HandTracker(take.hand, take.camera, take.model.faces,
+                     TrackerConfig(predict_motion=False)) as off:
+        off.track(frames[0].depth_mm, [frames[0].pose], stamp_s=10.0)
+        kept = off.track(frames[1].depth_mm, stamp_s=10.1)
+        assert off.predicted_pose(10.2) is None
+        np.testing.assert_array_equal(off.candidate_pool(observation, stamp_s=10.2)[0], kept.pose)
+
+
 def test_reset_forgets_the_previous_pose(take, tracker):
     tracker.track(take.frame(0).depth_mm, extra_candidates=[take.frame(0).pose])
     assert tracker.wrist_hint() is not None
@@ -113,6 +139,8 @@ def test_bad_config_raises():
         TrackerConfig(workers=0)
     with pytest.raises(ValueError):
         TrackerConfig(temporal_weight=-1.0)
+    with pytest.raises(ValueError):
+        TrackerConfig(max_prediction_ratio=-1.0)
 
 
 def test_pool_runs_with_single_threaded_blas(tracker):

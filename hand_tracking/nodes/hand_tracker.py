@@ -144,9 +144,9 @@ class HandTrackerNode(rt.Node):
         if non_finite:
             self.counts["non_finite"] += 1
             self.last_error = f"{non_finite} NaN/Inf depth pixels taken as invalid (REP 118)"
-        result = tracker.track(depth)
-        self.counts["processed"] += 1
         stamp = ns_from_stamp(msg.header.stamp)
+        result = tracker.track(depth, stamp_s=stamp * 1e-9)
+        self.counts["processed"] += 1
         frame = msg.header.frame_id or CAMERA_FRAME
         if result.tracked:
             self.pubs["joints"].publish(joint_state(result.pose, stamp, frame))

@@ -3,8 +3,9 @@ regressor.
 
 Per frame: segment the hand (cutting the forearm at the previous wrist when the last frame was
 tracked); build the candidate pool (the previous frame's pose, also when that frame was not
-tracked, the initial poses from the cloud, and any ``extra_candidates`` a caller adds, e.g. a
-regressor's); refine every candidate with the
+tracked, carried on at its velocity when the two frames before were tracked, the initial poses
+from the cloud, and any ``extra_candidates`` a caller adds, e.g. a regressor's); refine every
+candidate with the
 articulated ICP (in parallel threads: the heavy work is in GIL-free numba kernels); choose the
 one of least cost ``E_d + temporal_weight |q - q_prev|^2`` (Eq. II.20, the temporal term only
 when the last frame was tracked); and call the frame tracked when its E_d is below the
@@ -52,18 +53,29 @@ NO_HAND, BAD_FRAME, HIGH_ERROR = "no hand", "bad frame", "depth error above thre
 
 @dataclass(frozen=True)
 class TrackerConfig:
-    """Tracker parameters; ``temporal_weight`` is in mm of E_d per unit of |dq|^2 (m, rad)."""
+    """Tracker parameters; ``temporal_weight`` is in mm of E_d per unit of |dq|^2 (m, rad).
+
+    ``predict_motion``: the pool's previous pose becomes its constant-velocity prediction
+    ``q1 + (q1 - q2) dt1 / dt2`` from the last two frames when both were tracked (dt: the time
+    to this frame and between those two; equal steps without stamps), the ratio capped at
+    ``max_prediction_ratio``. An ICP of 4 iterations follows a finger that moves 0.09 rad a
+    frame from there, not from where it was (asl_poses at every other frame: 17.2 -> 1.6 mm).
+    """
 
     icp: ICPConfig = field(default_factory=ICPConfig)
     segmentation: SegmentationConfig = field(default_factory=SegmentationConfig)
     temporal_weight: float = 20.0
     init_candidates_when_tracked: bool = True
+    predict_motion: bool = True
+    max_prediction_ratio: float = 3.0
     workers: int = 2
     min_points: int = 100
 
     def __post_init__(self) -> None:
         if not self.temporal_weight >= 0:
             raise ValueError(f"temporal_weight must be >= 0, got {self.temporal_weight}")
+        if not self.max_prediction_ratio >= 0:
+            raise ValueError(f"max_prediction_ratio must be >= 0, got {self.max_prediction_ratio}")
         if int(self.workers) < 1 or int(self.min_points) < 1:
             raise ValueError("workers and min_points must be >= 1")
 
@@ -108,6 +120,8 @@ class HandTracker:
         """Forget the previous frames: the next frame is initialised from its cloud."""
         self._last_pose: np.ndarray | None = None
         self._last_tracked = False
+        #: the last two frames' (pose, stamp) while they were tracked one after the other
+        self._tracked_run: list[tuple[np.ndarray, float]] = []
 
     def close(self) -> None:
         """Stop the worker threads."""
@@ -129,16 +143,33 @@ class HandTracker:
         rot, trans, _, _ = self.subject.chain(POSE_27.size).solve(self._last_pose)
         return WristHint(trans[0].copy(), rot[0, :, 0].copy())  # the palm's origin and x axis
 
-    def candidate_pool(self, observation: Segmentation,
-                       extra_candidates: Sequence[np.ndarray] = ()) -> list[np.ndarray]:
-        """The poses to refine this frame: previous, from the cloud, extra (each (27,))."""
-        pool = [] if self._last_pose is None else [self._last_pose]
+    def predicted_pose(self, stamp_s: float) -> np.ndarray | None:
+        """The constant-velocity prediction at ``stamp_s`` from the last two tracked frames
+        (None unless the last two frames were both tracked); see ``TrackerConfig``."""
+        if not self.config.predict_motion or len(self._tracked_run) < 2:
+            return None
+        (q2, t2), (q1, t1) = self._tracked_run
+        ratio = (stamp_s - t1) / (t1 - t2) if t1 > t2 else 1.0
+        ratio = min(max(ratio, 0.0), self.config.max_prediction_ratio)
+        return np.clip(q1 + ratio * (q1 - q2), POSE_27.lower, POSE_27.upper)
+
+    def candidate_pool(self, observation: Segmentation, extra_candidates: Sequence[np.ndarray] = (),
+                       stamp_s: float | None = None) -> list[np.ndarray]:
+        """The poses to refine this frame: previous (or its prediction at ``stamp_s``), from the
+        cloud, extra (each (27,))."""
+        previous = self.predicted_pose(self._frame_stamp(stamp_s))
+        if previous is None:
+            previous = self._last_pose
+        pool = [] if previous is None else [previous]
         if not self._last_tracked or self.config.init_candidates_when_tracked:
             pool += initial_poses(observation, self._wrist_thickness)
         return pool + [POSE_27.check(q, "extra candidate").copy() for q in extra_candidates]
 
-    def track(self, depth_mm: np.ndarray, extra_candidates: Sequence[np.ndarray] = ()) -> TrackResult:
-        """Track the hand in one depth frame ((h, w) mm, uint16 or float; 0 / NaN = invalid).
+    def track(self, depth_mm: np.ndarray, extra_candidates: Sequence[np.ndarray] = (),
+              stamp_s: float | None = None) -> TrackResult:
+        """Track the hand in one depth frame ((h, w) mm, uint16 or float; 0 / NaN = invalid)
+        taken at ``stamp_s`` (seconds, for the motion prediction; None: one frame after the
+        previous one).
 
         A bad frame (wrong shape, not numeric, nothing valid) or a frame without a hand gives
         ``tracked=False`` with the reason, never an exception; ``extra_candidates`` of the wrong
@@ -155,7 +186,8 @@ class HandTracker:
         timings["preprocess"] = (time.perf_counter() - start) * 1e3
         if len(observation.points) < self.config.min_points:
             return self._lost(NO_HAND, timings, start)
-        pool = self.candidate_pool(observation, extra_candidates)
+        stamp_s = self._frame_stamp(stamp_s)
+        pool = self.candidate_pool(observation, extra_candidates, stamp_s)
         if not pool:
             return self._lost(NO_HAND, timings, start)
         icp_start = time.perf_counter()
@@ -168,6 +200,7 @@ class HandTracker:
                 timings[stage] += ms
         best = min(results, key=lambda r: self._cost(r, q_prev))
         self._last_pose, self._last_tracked = best.pose, best.tracked
+        self._tracked_run = (self._tracked_run + [(best.pose, stamp_s)])[-2:] if best.tracked else []
         timings["total"] = (time.perf_counter() - start) * 1e3
         return TrackResult(best.pose.copy(), best.tracked, best.depth_error_mm, len(pool), timings,
                            "" if best.tracked else HIGH_ERROR)
@@ -177,6 +210,12 @@ class HandTracker:
         """Eq. II.20: depth error plus, after a tracked frame, the distance to its pose."""
         temporal = 0.0 if q_prev is None else float(np.sum((result.pose - q_prev) ** 2))
         return result.depth_error_mm + self.config.temporal_weight * temporal
+
+    def _frame_stamp(self, stamp_s: float | None) -> float:
+        """The frame's time: ``stamp_s``, or one unit after the last tracked frame's."""
+        if stamp_s is not None:
+            return float(stamp_s)
+        return self._tracked_run[-1][1] + 1.0 if self._tracked_run else 0.0
 
     def _frame_problem(self, depth_mm: np.ndarray) -> str:
         """Why a frame cannot be tracked at all ("" when it can)."""
