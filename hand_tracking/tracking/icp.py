@@ -173,7 +173,8 @@ class ArticulatedICP:
         self._render_args = MeshRasterizer(camera, self.faces, subject.model.n_vertices).kernel_args
         self._limits = (np.ascontiguousarray(POSE_27.lower, dtype=float),
                         np.ascontiguousarray(POSE_27.upper, dtype=float))
-        # what ``kernels.gauss_newton_iterations`` takes of the subject, camera and config
+        # what ``kernels.gauss_newton_iterations`` (and, in part, ``iteration_system``) takes of
+        # the subject, camera and config
         self._iteration_model = (*chain.kernel_arrays, self._local, self._bones, self._weights,
                                  self._hand_faces, self._hand_posed, self.vertex_ids,
                                  *self._limits, self._max_step, *self._groups)
@@ -289,17 +290,15 @@ class ArticulatedICP:
                          q_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``normal_equations(q, posed, observation, correspondences(posed, observation), q_ref)``
         in one GIL-free kernel call (``kernels.iteration_system``)."""
-        cam, cfg, sil = self.camera, self.config, observation.silhouette
+        sil, params = observation.silhouette, self._iteration_params
         rot, trans, w_axes, w_orig = posed.chain if posed.chain is not None else self._chain.solve(q)
         return kernels.iteration_system(
             np.asarray(q, dtype=float), np.asarray(q_ref, dtype=float), *self._limits,
             observation.points, observation.pixels, observation.normals, posed.vertices,
-            posed.normals, self.vertex_ids, cam.fx, cam.fy, cam.cx, cam.cy, cam.height, cam.width,
-            int(cfg.window) // 2, (cfg.max_distance_mm / _MM) ** 2, cfg.min_normal_cos, sil.mask,
-            sil.nearest, sil.origin[0], sil.origin[1], self._local, self._bones, self._weights,
-            rot, trans, self._chain._kinds, self._chain._axes, w_axes, w_orig, *self._groups,
-            cfg.point_to_point, cfg.point_to_plane, cfg.silhouette_weight,
-            cfg.data_weight * _MM**2, cfg.smoothness_weight, cfg.limit_weight)
+            posed.normals, self.vertex_ids, *params[:9], sil.mask, sil.nearest,
+            int(sil.origin[0]), int(sil.origin[1]), self._local, self._bones, self._weights, rot,
+            trans, self._chain._kinds, self._chain._axes, w_axes, w_orig, *self._groups,
+            *params[9:15])
 
     def solve(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """The damped Gauss-Newton step -(A + mu diag A)^-1 b, each part clamped to ``max_step``
