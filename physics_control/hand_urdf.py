@@ -54,6 +54,12 @@ _EFFORT, _VELOCITY = 50.0, 50.0
 ARMATURE = 3e-5
 _PALM_FACES = 60
 _HEEL_X = 0.03  # m along the palm from the wrist: the heel of the palm, below the metacarpals
+#: the hand's collision filter (Bullet's broadphase group and mask): its links are in a group of
+#: their own that their mask leaves out, so they never pair with each other (the hand has no
+#: self-collision, yet Bullet's broadphase kept those pairs and dispatched them every step) but
+#: meet the object, the balls (Bullet's default group 1) and the table (its static group 2)
+COLLISION_GROUP = 4
+COLLISION_MASK = -1 ^ COLLISION_GROUP
 
 
 @dataclass(frozen=True)
@@ -166,7 +172,8 @@ def _capsule(capsule: Capsule, frame: np.ndarray) -> str:
 
 def _shape(geometry: str) -> str:
     """The same geometry as collision and as visual (for snapshots), skin coloured."""
-    return (f'<collision>{geometry}</collision><visual>{geometry}<material name="skin">'
+    return (f'<collision group="{COLLISION_GROUP}" mask="{COLLISION_MASK}">{geometry}</collision>'
+            f'<visual>{geometry}<material name="skin">'
             '<color rgba="0.87 0.67 0.55 1"/></material></visual>')
 
 

@@ -7,8 +7,8 @@ import pybullet as p
 import pytest
 
 from hand_tracking.model import BONE_NAMES, JOINT_NAMES_33, POSE_33, HandModel
-from physics_control.hand_urdf import (FINGER_JOINTS, LINK_BONES, URDF_JOINTS, describe_hand,
-                                       write_hand_urdf)
+from physics_control.hand_urdf import (COLLISION_GROUP, COLLISION_MASK, FINGER_JOINTS,
+                                       LINK_BONES, URDF_JOINTS, describe_hand, write_hand_urdf)
 
 
 @pytest.fixture(scope="module")
@@ -79,3 +79,22 @@ def test_generation_is_deterministic(tmp_path) -> None:
     path = write_hand_urdf(tmp_path)
     assert path.read_text() == first.urdf
     assert (tmp_path / "palm.obj").read_text() == first.palm_obj
+
+
+def test_the_links_meet_other_bodies_not_each_other(hand) -> None:
+    client, body = hand
+    urdf = describe_hand().urdf
+    assert urdf.count(f'<collision group="{COLLISION_GROUP}" mask="{COLLISION_MASK}">') \
+        == urdf.count("<collision")
+    links = [j for j in range(p.getNumJoints(body, physicsClientId=client))
+             if p.getJointInfo(body, j, physicsClientId=client)[12].decode() in LINK_BONES]
+    position = p.getLinkState(body, links[-1], physicsClientId=client)[0]
+    ball = p.createMultiBody(0.1, p.createCollisionShape(p.GEOM_SPHERE, radius=0.02,
+                                                         physicsClientId=client),
+                             basePosition=position, physicsClientId=client)
+    plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=client),
+                              basePosition=[0, 0, position[2]], physicsClientId=client)
+    p.performCollisionDetection(physicsClientId=client)
+    assert p.getContactPoints(body, ball, physicsClientId=client)
+    assert p.getContactPoints(body, plane, physicsClientId=client)
+    p.removeBody(ball, physicsClientId=client), p.removeBody(plane, physicsClientId=client)
