@@ -43,8 +43,9 @@ FRICTION_MARGIN = 0.5
 #: the QP's least normal force of each contact patch, in object weights (0: the paper's QP)
 GRIP_FLOOR = 1.0
 #: the least normal force the squeezing patches share, in object weights (their floors rise
-#: above GRIP_FLOOR where fewer than this many squeeze)
-GRIP_TOTAL = 6.0
+#: above GRIP_FLOOR where fewer than this many squeeze); over every grip of the set 10 held
+#: the most (6 / 8 / 10 / 12 / 14: 82 / 83 / 85 / 83 / 83 of 113 plans, README "Every grip")
+GRIP_TOTAL = 10.0
 #: a perturbation: called before each step with (world, step index)
 Event = Callable[[SimWorld, int], None]
 
