@@ -30,6 +30,7 @@ system-deps:
 	bash test/interop/fastdds_peer/build.sh $(FASTDDS_PEER_DIR) >/dev/null
 
 demo: $(STAMP)
+	$(VENV)/bin/handgrasp warmup
 	$(VENV)/bin/handgrasp demo
 
 # The suite runs in a private network namespace with only `lo` up, so no DDS traffic can leave

@@ -26,6 +26,7 @@ SUBCOMMANDS: dict[str, str] = {
     "bench": "handgrasp.bench.cli",
     "synthesize": "grasp_synthesis.cli",
     "eval-grasp": "physics_control.cli",
+    "warmup": "handgrasp.warmup",
 }
 
 
