@@ -8,7 +8,7 @@ arguments:
   sequence: {default: asl_poses, description: "motion script (asl_poses, finger_sweep, fast_rotation, ...)"}
   subject_seed: {default: 0, description: the synthetic subject}
   noise: {default: 1.0, description: "sensor noise level (0 = clean)"}
-  rate: {default: 1.0, description: "playback speed of the take (1 = real time, 0.5 = half speed)"}
+  rate: {default: 0.5, description: "playback speed of the take (1 = real time, 0.5 = half speed)"}
   output: {default: demo_recording, description: the bag directory the recorder creates}
 nodes:
   - name: depth_source
@@ -17,8 +17,9 @@ nodes:
       sequence: $(arg sequence)
       subject_seed: $(arg subject_seed)
       noise: $(arg noise)
-      # The synthetic camera renders every frame (~6 ms) on the two cores the tracker needs;
-      # rate:=0.5 leaves the tracker time for every frame.
+      # The synthetic camera renders every frame (~6 ms) on the two cores the tracker needs:
+      # at half speed the tracker has time for every frame in any host phase; rate:=1 is real
+      # time, which it keeps up with only when the host is fast.
       rate: $(arg rate)
       loop: false
     required: true  # the end of the take ends the demo
