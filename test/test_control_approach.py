@@ -25,6 +25,15 @@ def reference():
     return obj, build_reference(lift_plan(power_grasp_plan(obj)))
 
 
+@pytest.fixture
+def world(reference):
+    """The reference's scene at its first step, closed after the test."""
+    obj, ref = reference
+    sim = SimWorld(obj, ref.mount, ref.object_pose[0], dt=ref.dt)
+    yield sim
+    sim.close()
+
+
 def test_the_palm_arrives_first_and_the_fingers_open_then_close() -> None:
     rng = np.random.default_rng(0)
     q = np.cumsum(rng.normal(0, 0.01, (200, 33)), axis=0)
@@ -38,55 +47,43 @@ def test_the_palm_arrives_first_and_the_fingers_open_then_close() -> None:
         assert (out[100, columns] - q[50, columns]) @ closing < 0
 
 
-def test_a_clear_closing_is_kept_and_an_early_touch_is_re_timed(reference) -> None:
-    obj, ref = reference
+def test_a_clear_closing_is_kept_and_an_early_touch_is_re_timed(reference, world) -> None:
+    _, ref = reference
     start, end = ref.closing_steps
-    world = SimWorld(obj, ref.mount, ref.object_pose[0], dt=ref.dt)
-    try:
-        assert guarded_closing(world, ref) is ref
-        # the fingers overshoot to a fist mid-closing (into the cube), then back to the grasp
-        q = ref.q.copy()
-        bump = np.sin(np.pi * np.clip((np.arange(len(q)) - start) / (end - start), 0, 1))
-        q[:, 6:] += 0.6 * bump[:, None] * (q[end, 6:] - q[start, 6:])
-        swept = dataclasses.replace(ref, q=q)
-        assert (_early_excess(world, q, start, end) > SLACK).any()
-        guarded = guarded_closing(world, swept)
-        assert guarded is not swept
-        assert not (_early_excess(world, guarded.q, start, end) > SLACK).any()
-        np.testing.assert_allclose(guarded.q[end], q[end])
-    finally:
-        world.close()
+    assert guarded_closing(world, ref) is ref
+    # the fingers overshoot to a fist mid-closing (into the cube), then back to the grasp
+    q = ref.q.copy()
+    bump = np.sin(np.pi * np.clip((np.arange(len(q)) - start) / (end - start), 0, 1))
+    q[:, 6:] += 0.6 * bump[:, None] * (q[end, 6:] - q[start, 6:])
+    swept = dataclasses.replace(ref, q=q)
+    assert (_early_excess(world, q, start, end) > SLACK).any()
+    guarded = guarded_closing(world, swept)
+    assert guarded is not swept
+    assert not (_early_excess(world, guarded.q, start, end) > SLACK).any()
+    np.testing.assert_allclose(guarded.q[end], q[end])
 
 
-def test_a_reaching_that_ends_inside_the_object_moves_the_window_back(reference) -> None:
-    obj, ref = reference
+def test_a_reaching_that_ends_inside_the_object_moves_the_window_back(reference, world) -> None:
+    _, ref = reference
     start, end = ref.closing_steps
-    world = SimWorld(obj, ref.mount, ref.object_pose[0], dt=ref.dt)
-    try:
-        assert clear_start(world, ref.q, start) == start
-        # the reaching's last 30 steps overshoot the grasp into the cube
-        q = ref.q.copy()
-        q[start - 30:start + 1, 6:] = q[end, 6:] + 0.6 * (q[end, 6:] - q[start, 6:])
-        earlier = clear_start(world, q, start)
-        assert earlier < start - 30 and link_distances(world, q[earlier:earlier + 1]).min() >= 0
-    finally:
-        world.close()
+    assert clear_start(world, ref.q, start) == start
+    # the reaching's last 30 steps overshoot the grasp into the cube
+    q = ref.q.copy()
+    q[start - 30:start + 1, 6:] = q[end, 6:] + 0.6 * (q[end, 6:] - q[start, 6:])
+    earlier = clear_start(world, q, start)
+    assert earlier < start - 30 and link_distances(world, q[earlier:earlier + 1]).min() >= 0
 
 
-def test_a_touch_while_the_palm_still_travels_is_re_timed_without_drag(reference) -> None:
-    obj, ref = reference
+def test_a_touch_while_the_palm_still_travels_is_re_timed_without_drag(reference, world) -> None:
+    _, ref = reference
     start, end = ref.closing_steps
-    world = SimWorld(obj, ref.mount, ref.object_pose[0], dt=ref.dt)
-    try:
-        # the palm comes 4 cm straight in with the fingers already closed: they touch and slide
-        q = via_pregrasp(ref, ref.object_pose[end, :3], 0.04)
-        q[start:end + 1, 6:] = q[end, 6:]
-        assert palm_drag(world, ref.mount, q, start, end, share=1.0) > DRAG_M
-        guarded = guarded_closing(world, dataclasses.replace(ref, q=q))
-        assert palm_drag(world, ref.mount, guarded.q, clear_start(world, q, start), end) <= DRAG_M
-        np.testing.assert_allclose(guarded.q[end], q[end], atol=1e-12)
-    finally:
-        world.close()
+    # the palm comes 4 cm straight in with the fingers already closed: they touch and slide
+    q = via_pregrasp(ref, ref.object_pose[end, :3], 0.04)
+    q[start:end + 1, 6:] = q[end, 6:]
+    assert palm_drag(world, ref.mount, q, start, end, share=1.0) > DRAG_M
+    guarded = guarded_closing(world, dataclasses.replace(ref, q=q))
+    assert palm_drag(world, ref.mount, guarded.q, clear_start(world, q, start), end) <= DRAG_M
+    np.testing.assert_allclose(guarded.q[end], q[end], atol=1e-12)
 
 
 def test_the_reference_follows_the_object_to_its_rest(reference) -> None:
