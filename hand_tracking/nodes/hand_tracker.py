@@ -54,6 +54,8 @@ class HandTrackerNode(rt.Node):
             "ICP iterations per candidate", int_range=(1, 50))).value
         self.workers = p("workers", 2, rt.describe(
             "threads refining candidates", int_range=(1, 16))).value
+        self.predict_motion = p("predict_motion", True, rt.describe(
+            "start from the previous pose carried on at its velocity (false: from the pose)")).value
         self.shape_wait = p("shape_wait", 1.0, rt.describe(
             "seconds to wait for /hand/shape before using the mean shape",
             float_range=(0.0, 3600.0))).value
@@ -124,7 +126,8 @@ class HandTrackerNode(rt.Node):
             if self.shape is None and time.monotonic() - self._started < self.shape_wait:
                 return None
             subject = self.model.subject(*self.shape) if self.shape else self.model.subject()
-            config = TrackerConfig(icp=ICPConfig(iterations=self.iterations), workers=self.workers)
+            config = TrackerConfig(icp=ICPConfig(iterations=self.iterations), workers=self.workers,
+                                   predict_motion=self.predict_motion)
             self.tracker = HandTracker(subject, self.camera, self.model.faces, config)
         return self.tracker
 
