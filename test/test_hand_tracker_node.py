@@ -107,3 +107,17 @@ def test_the_tracker_follows_a_synthetic_take(probe: TopicProbe) -> None:
     assert len(joints) > 0, {m.last_error for m in status.messages}
     assert list(joints.messages[-1].name) == list(JOINT_NAMES)
     assert status.messages[-1].frames_bad == 0
+
+
+@pytest.mark.parametrize("executable, param, needle", [
+    ("hand_tracker", "predict_motion:=3", "'predict_motion' must be bool"),
+    ("hand_tracker", "iterations:=0", "'iterations' = 0 is out of"),
+    ("grasp_controller", "controller:=magic", "controller must be one of"),
+])
+def test_a_bad_parameter_ends_with_one_line(executable: str, param: str, needle: str) -> None:
+    """The node's constructor stops at the parameter; its teardown must not fail after it."""
+    done = subprocess.run([sys.executable, "-m", "handgrasp", "run", executable, "--ros-args",
+                           "-p", param], capture_output=True, text=True, timeout=60)
+    lines = [ln for ln in done.stderr.splitlines()
+             if ln.strip() and not ln.startswith("pybullet build time")]
+    assert done.returncode == 1 and len(lines) == 1 and needle in lines[0], done.stderr

@@ -49,6 +49,9 @@ TrackingStatus = rt.get_message("handgrasp_msgs/msg/TrackingStatus")
 class HandTrackerNode(rt.Node):
     def __init__(self) -> None:
         super().__init__("hand_tracker")
+        # first: destroy_node uses them, also after a bad parameter stopped this constructor
+        self._wake = threading.Condition()
+        self.tracker: HandTracker | None = None
         p = self.declare_parameter
         self.iterations = p("iterations", 4, rt.describe(
             "ICP iterations per candidate", int_range=(1, 50))).value
@@ -62,13 +65,11 @@ class HandTrackerNode(rt.Node):
         self.model = HandModel.load()
         self.camera: PinholeCamera | None = None
         self.shape: tuple[np.ndarray, np.ndarray] | None = None
-        self.tracker: HandTracker | None = None
         self._rebuild = False  # camera or shape changed: the worker makes a new tracker
         self.counts = {"processed": 0, "dropped": 0, "bad": 0, "non_finite": 0}
         self.last_error = ""
         self._started = time.monotonic()
         self._pending: Any = None
-        self._wake = threading.Condition()
         self.pubs = {
             "joints": self.create_publisher(JointState, "/hand/joint_states", rt.STATE_QOS),
             "pose": self.create_publisher(PoseStamped, "/hand/pose", rt.STATE_QOS),

@@ -54,6 +54,9 @@ def _path_type() -> type | None:
 class GraspControllerNode(rt.Node):
     def __init__(self) -> None:
         super().__init__("grasp_controller")
+        # first: destroy_node uses them, also after a bad parameter stopped this constructor
+        self._wake = threading.Condition()
+        self._stop = False
         p = self.declare_parameter
         self.mode = p("controller", "full", rt.describe(f"one of {', '.join(MODES)}")).value
         self.realtime_factor = p("realtime_factor", 1.0, rt.describe(
@@ -81,8 +84,6 @@ class GraspControllerNode(rt.Node):
         }
         self._inputs: dict[str, Any] = {}
         self._pending: Any = None
-        self._wake = threading.Condition()
-        self._stop = False
         if self.plan_source == "topic":
             self.create_subscription(JointTrajectory, "/grasp/trajectory",
                                      lambda m: self._on_input("trajectory", m), rt.STATE_QOS)
