@@ -156,11 +156,8 @@ def outward_normal(world: SimWorld, q: np.ndarray, link: int) -> np.ndarray:
     """The object's outward normal (3,) at collision link ``link``'s closest point with the
     hand at ``q`` (33,): the direction that link should come in along."""
     world.reset_hand(q)
-    near = p.getClosestPoints(world.hand, world.body, 0.02, linkIndexA=int(world.links[link]),
-                              physicsClientId=world.client)
-    if not near:
-        return np.zeros(3)
-    return np.array(min(near, key=lambda c: c[8])[7])
+    closest = world.closest_point(link, 0.02)
+    return np.zeros(3) if closest is None else -closest[1]
 
 
 def _fingers_opened(world: SimWorld, q: np.ndarray, start: int,

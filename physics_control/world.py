@@ -321,15 +321,19 @@ class SimWorld:
         if age < every:
             self._near[k] = (age + 1, cached)
             return cached
-        near = p.getClosestPoints(self.hand, self.body, reach, linkIndexA=int(self.links[k]),
-                                  physicsClientId=self.client)
-        if near:
-            closest = min(near, key=lambda c: c[8])
-            cached = (np.array(closest[6]), -np.array(closest[7]))
-        else:
-            cached = None
+        cached = self.closest_point(k, reach)
         self._near[k] = (1, cached)
         return cached
+
+    def closest_point(self, k: int, reach: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Collision link k's closest point on the object within ``reach`` (m) and the inward
+        normal there, by pybullet's query now (None: nothing within reach)."""
+        near = p.getClosestPoints(self.hand, self.body, reach, linkIndexA=int(self.links[k]),
+                                  physicsClientId=self.client)
+        if not near:
+            return None
+        closest = min(near, key=lambda c: c[8])
+        return np.array(closest[6]), -np.array(closest[7])
 
     def contact_forces(self) -> np.ndarray:
         """(links, 3) world force each hand link exerts on the object now (normal and friction,

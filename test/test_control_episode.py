@@ -105,12 +105,19 @@ def test_mismatched_joint_names_are_named() -> None:
     check_joint_names(JOINT_NAMES_33)
 
 
+def _random_poses(reference, world, seed: int, count: int):
+    """``count`` hand poses near random steps of the reference (0.3 rad spread), each set in
+    the world before it is yielded."""
+    rng = np.random.default_rng(seed)
+    for row in rng.integers(reference.steps, size=count):
+        q = reference.q[row] + rng.normal(0, 0.3, reference.q.shape[1])
+        world.reset_hand(q)
+        yield q
+
+
 def test_our_forward_kinematics_match_pybullet(sim) -> None:
     reference, world = sim
-    rng = np.random.default_rng(3)
-    for row in rng.integers(reference.steps, size=3):
-        q = reference.q[row] + rng.normal(0, 0.3, len(reference.q[row]))
-        world.reset_hand(q)
+    for q in _random_poses(reference, world, 3, 3):
         ours, theirs = world.joint_frames(q), world.link_frames()
         assert np.abs(ours[:, :3] - theirs[:, :3]).max() < 1e-6
         same_sign = np.sign(np.einsum("jc,jc->j", ours[:, 3:], theirs[:, 3:]))[:, None]
@@ -169,10 +176,7 @@ def test_our_mass_matrix_matches_pybullets(sim) -> None:
     import pybullet as p
 
     reference, world = sim
-    rng = np.random.default_rng(5)
-    for row in rng.integers(reference.steps, size=2):
-        q = reference.q[row] + rng.normal(0, 0.3, len(reference.q[row]))
-        world.reset_hand(q)
+    for q in _random_poses(reference, world, 5, 2):
         theirs = np.array(p.calculateMassMatrix(world.hand, q.tolist(),
                                                 physicsClientId=world.client))
         assert np.allclose(world.mass_matrix(q), theirs, rtol=1e-5, atol=1e-9)
