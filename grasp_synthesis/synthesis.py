@@ -56,9 +56,10 @@ CANDIDATES, AUTO_CANDIDATES = 12, 6
 AUTO_PASSING = 3
 #: a two-contact grip resists gravity's torque about the line through its contacts only by the
 #: pads' torsion: ~2 pads x 3 object weights of normal force x 5 mm of torsion lever x friction
-#: (the physics controller's grip: 6 weights shared, the pads' spinning friction), so auto passes
-#: over a pinch whose gravity lever about that line exceeds this (m) times the friction
-#: coefficient (the teddy's pinch at seed 2: 26.7 mm at friction 0.5 turned out of its pads)
+#: (the physics controller's grip when this was set: 6 weights shared, the pads' spinning
+#: friction; it now shares 10 and the bound was not re-derived), so auto passes over a pinch whose
+#: gravity lever about that line exceeds this (m) times the friction coefficient (the teddy's
+#: pinch at seed 2: 26.7 mm at friction 0.5 turned out of its pads)
 PINCH_LEVER_M = 0.03
 #: auto also passes over a candidate in which no other contact's outward normal is within 60 deg
 #: of opposing the thumb pad's (cosine below this): its squeeze then rests on friction alone
