@@ -1,8 +1,11 @@
 """``handgrasp eval-grasp``: simulate grasps with a controller and write tables and snapshots.
 
-One object: every requested test (lift, hold6, balls, pulses, mass, friction, transfer) and the
-summary figures. ``--object set`` (or several ``--object``): the lift test for each object, one
-row each. Plans come from grasp synthesis (``--plan synthesized``, the default) or the scripted
+One object, one grip, one seed: every requested test (lift, hold6, balls, pulses, mass,
+friction, transfer) and the summary figures. Several requests (``--object set`` or several
+``--object``, ``--grip every`` or a comma-separated list of grips, ``--seed`` with several plan
+seeds): the lift test of each (object, grip, seed), one row each; a request the synthesizer
+refuses is listed with its reason and not counted among the lifts. ``--jobs N`` runs them in N
+processes. Plans come from grasp synthesis (``--plan synthesized``, the default) or the scripted
 power grasp fixture (``--plan fixture``, a test tool that needs no synthesis). ``--fallback N``:
 when a synthesized plan's lift fails, the lifts of up to N plans of the synthesizer's next-ranked
 grips are simulated too, until one holds (reported beside the first choice, never instead of it).
@@ -13,6 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 #: the synthesis issue's object set (pybullet_data URDFs by relative path)
@@ -30,7 +34,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--object", action="append", metavar="SPEC", required=True,
                         help="object spec as for handgrasp synthesize (repeatable), or 'set'")
-    parser.add_argument("--grip", default="auto", help="grip mode or 'auto' (default)")
+    parser.add_argument("--grip", default="auto",
+                        help="grip mode, 'auto' (default), a comma-separated list of them, or "
+                             "'every' (each of the synthesizer's grip modes)")
+    parser.add_argument("--seed", default="0", metavar="N[,N...]",
+                        help="plan seed(s) of the synthesizer, comma-separated (default 0)")
+    parser.add_argument("--jobs", type=int, default=1, metavar="N",
+                        help="simulate up to N requests at once, one process each (default 1)")
     parser.add_argument("--plan", choices=("synthesized", "fixture"), default="synthesized",
                         help="where the kinematic plan comes from (default: synthesized)")
     parser.add_argument("--mass", type=float, help="object mass, kg")
@@ -66,7 +76,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=main)
 
 
-def make_plan(spec: str, grip: str, source: str, mass: float | None, friction: float | None):
+def make_plan(spec: str, grip: str, source: str, mass: float | None, friction: float | None,
+              seed: int = 0):
     """The grasp plan for one object: ValueError (with the reason) when there is none."""
     from grasp_synthesis.objects import parse_object_spec
 
@@ -81,39 +92,78 @@ def make_plan(spec: str, grip: str, source: str, mass: float | None, friction: f
         from grasp_synthesis.synthesis import synthesize
     except ImportError as error:
         raise ValueError(f"grasp synthesis is not available ({error}); use --plan fixture") from None
-    return synthesize(obj, grip=grip)
+    return synthesize(obj, grip=grip, seed=seed)
+
+
+def requests(args: argparse.Namespace) -> list[tuple[str, str, int]]:
+    """Every (object spec, grip, seed) the arguments ask for, objects outermost; ValueError
+    for an unknown grip or a bad seed."""
+    from grasp_synthesis.grips import GRIPS
+
+    specs = [s for spec in args.object for s in (OBJECT_SET if spec == "set" else [spec])]
+    grips = list(GRIPS) if args.grip == "every" else args.grip.split(",")
+    unknown = [g for g in grips if g != "auto" and g not in GRIPS]
+    if unknown:
+        raise ValueError(f"unknown grip {unknown[0]!r}; known: auto, every, {', '.join(GRIPS)}")
+    try:
+        seeds = [int(s) for s in str(args.seed).split(",")]
+    except ValueError:
+        raise ValueError(f"--seed takes integers separated by commas, not {args.seed!r}") from None
+    return [(spec, grip, seed) for spec in specs for grip in grips for seed in seeds]
+
+
+def run_request(request: tuple[str, str, int], args: argparse.Namespace, tests: tuple[str, ...],
+                single: bool) -> dict:
+    """One request's report (the lift test only unless ``single``); a refusal or bad input is
+    a report with its ``error``, never an exception."""
+    from .evaluation import evaluate
+
+    spec, grip, seed = request
+    start = time.perf_counter()
+    try:
+        plan = make_plan(spec, grip, args.plan, args.mass, args.friction, seed)
+        report = evaluate(plan, args.controller, tests if single else ("lift",),
+                          table=_gains(args.object_gains), **_qp_options(args),
+                          on_world=_snapshot_writer(args.snapshots, request, single),
+                          progress=(lambda label: print(f"  {label}", file=sys.stderr))
+                          if single else None)
+        if args.fallback and args.plan == "synthesized" and not report.get("lift_success"):
+            report["fallback"] = _fallback(plan, args, seed)
+    except ValueError as error:  # no plan, bad spec, zero mass, ...
+        report = {"object": spec, "grip": grip, "controller": args.controller,
+                  "error": str(error)}
+        print(f"eval-grasp: {spec} ({grip}, seed {seed}): {error}", file=sys.stderr)
+    report["seed"] = seed
+    report["wall_s"] = time.perf_counter() - start
+    return report
 
 
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from .evaluation import evaluate
     from .report import markdown_report, markdown_set
 
-    specs = [s for spec in args.object for s in (OBJECT_SET if spec == "set" else [spec])]
+    try:
+        todo = requests(args)
+    except ValueError as error:
+        print(f"eval-grasp: {error}", file=sys.stderr)
+        return 2
     tests = tuple(t for t in args.tests.split(",") if t)
-    single = len(specs) == 1
+    single = len(todo) == 1
     if args.snapshots is not None:
         args.snapshots.mkdir(parents=True, exist_ok=True)
-    reports = []
-    bar = tqdm(total=len(specs), desc="eval-grasp", unit="object", disable=single)
-    for spec in specs:
-        start = time.perf_counter()
-        try:
-            plan = make_plan(spec, args.grip, args.plan, args.mass, args.friction)
-            report = evaluate(plan, args.controller, tests if single else ("lift",),
-                              table=_gains(args.object_gains), **_qp_options(args),
-                              on_world=_snapshot_writer(args.snapshots, spec),
-                              progress=(lambda label: print(f"  {label}", file=sys.stderr))
-                              if single else None)
-            if args.fallback and args.plan == "synthesized" and not report.get("lift_success"):
-                report["fallback"] = _fallback(plan, args)
-        except ValueError as error:  # no plan, bad spec, zero mass, ...
-            report = {"object": spec, "controller": args.controller, "error": str(error)}
-            print(f"eval-grasp: {spec}: {error}", file=sys.stderr)
-        report["wall_s"] = time.perf_counter() - start
-        reports.append(report)
-        bar.update()
+    bar = tqdm(total=len(todo), desc="eval-grasp", unit="lift", disable=single)
+    if args.jobs > 1 and not single:
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            futures = [pool.submit(run_request, r, args, tests, single) for r in todo]
+            for future in futures:
+                future.add_done_callback(lambda _: bar.update())
+            reports = [f.result() for f in futures]
+    else:
+        reports = []
+        for request in todo:
+            reports.append(run_request(request, args, tests, single))
+            bar.update()
     bar.close()
     out = reports[0] if single else _set_summary(reports, args.controller)
     text = markdown_report(out) if single else markdown_set(out)
@@ -128,7 +178,7 @@ def main(args: argparse.Namespace) -> int:
     return 1 if any("error" in r for r in reports) and single else 0
 
 
-def _fallback(plan, args: argparse.Namespace) -> list[dict]:
+def _fallback(plan, args: argparse.Namespace, seed: int = 0) -> list[dict]:
     """The lifts of up to ``args.fallback`` plans of the grips the synthesizer ranks after the
     failed plan's, in its order, until one holds (grips without a plan are listed, not counted)."""
     from grasp_synthesis.synthesis import default_synthesizer, synthesize
@@ -141,7 +191,7 @@ def _fallback(plan, args: argparse.Namespace) -> list[dict]:
         if sum("lift" in t for t in tried) >= args.fallback:
             break
         try:
-            alternative = synthesize(plan.object, grip=grip)
+            alternative = synthesize(plan.object, grip=grip, seed=seed)
         except ValueError as error:
             tried.append({"grip": grip, "error": str(error)})
             continue
@@ -168,26 +218,46 @@ def _qp_options(args: argparse.Namespace) -> dict[str, float]:
     return {k: v for k, v in options.items() if v is not None}
 
 
-def _set_summary(reports: list[dict], controller: str) -> dict:
+def _counts(reports: list[dict]) -> dict:
+    """Requests, refusals (no plan), lifts simulated and held, and the rate over the lifts."""
     done = [r for r in reports if "lift_success" in r]
     ok = sum(bool(r["lift_success"]) for r in done)
+    return {"requests": len(reports), "no_plan": len(reports) - len(done),
+            "attempted": len(done), "lift_success": ok,
+            "lift_success_rate": ok / len(done) if done else None}
+
+
+def _set_summary(reports: list[dict], controller: str) -> dict:
+    """The set's figures: a refused request (no plan, bad input) is not a lift; the rate is
+    held / lifted. Broken down by grip and by seed when there are several."""
+    counts = _counts(reports)
     rescued = sum(any(t.get("lift", {}).get("success") for t in r.get("fallback", ()))
-                  for r in done)
-    n = len(reports)
-    return {"controller": controller, "objects": reports,
-            "lift_success_rate": ok / n if n else None, "lift_success": ok, "attempted": n,
-            "lift_success_with_fallback": ok + rescued,
-            "lift_success_rate_with_fallback": (ok + rescued) / n if n else None}
+                  for r in reports if "lift_success" in r)
+    n = counts["attempted"]
+    summary = {"controller": controller, "objects": reports, **counts,
+               "lift_success_with_fallback": counts["lift_success"] + rescued,
+               "lift_success_rate_with_fallback":
+                   (counts["lift_success"] + rescued) / n if n else None}
+    for key, name in (("grip", "by_grip"), ("seed", "by_seed")):
+        values = list(dict.fromkeys(r.get(key) for r in reports))
+        if len(values) > 1:
+            summary[name] = {str(v): _counts([r for r in reports if r.get(key) == v])
+                             for v in values}
+    return summary
 
 
-def _snapshot_writer(directory: Path | None, spec: str):
+def _snapshot_writer(directory: Path | None, request: tuple[str, str, int], single: bool):
     if directory is None:
         return None
     from .snapshot import render_snapshot
 
+    spec, grip, seed = request
     name = spec.replace(":", "_").replace("/", "_").replace(".", "_")
+    if not single:
+        name += f"_{grip}_seed{seed}"
 
     def write(world, label: str) -> None:
         if label == "lift":
-            render_snapshot(world, directory / f"{name}.png", f"{spec} - end of the hold")
+            render_snapshot(world, directory / f"{name}.png",
+                            f"{spec} ({grip}, seed {seed}) - end of the hold")
     return write

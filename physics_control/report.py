@@ -58,27 +58,42 @@ def _fallback_note(tried: list[dict]) -> str:
     return "fallback: " + ", ".join(cells) if cells else ""
 
 
+def _breakdown(name: str, counts: dict[str, dict]) -> list[str]:
+    """A table of held / lifted (and refused) per grip or per seed."""
+    lines = ["", f"| {name} | held / lifted | no plan |", "|---|---|---|"]
+    lines += [f"| {value} | {c['lift_success']} / {c['attempted']} | {c['no_plan']} |"
+              for value, c in counts.items()]
+    return lines
+
+
 def markdown_set(summary: dict) -> str:
-    """An object set: one row per object (the lift test of its first-choice plan; the
-    fallback plans' lifts in the note)."""
+    """A set of requests: one row per (object, grip, seed): the lift test of its first-choice
+    plan (the fallback plans' lifts in the note); a refused request with its reason. Tables
+    per grip and per seed when there are several."""
     title = (f"## Lift and hold, controller {summary['controller']}: "
              f"{summary['lift_success']} / {summary['attempted']} held (first choice)")
     if any("fallback" in r for r in summary["objects"]):
         title += f", {summary['lift_success_with_fallback']} / {summary['attempted']} with fallback"
+    if summary.get("no_plan"):
+        title += f"; {summary['no_plan']} of {summary['requests']} requests without a plan"
     lines = [title, "",
-             "| object | grip | success | rise cm | max pos err mm | max angle err deg | "
-             "LP min friction | note |", "|---|---|---|---|---|---|---|---|"]
+             "| object | grip | seed | success | rise cm | max pos err mm | max angle err deg | "
+             "LP min friction | note |", "|---|---|---|---|---|---|---|---|---|"]
     for r in summary["objects"]:
+        head = f"| {r['object']} | {r.get('grip', '-')} | {r.get('seed', '-')}"
         if "error" in r:
-            lines.append(f"| {r['object']} | - | False | - | - | - | - | {r['error']} |")
+            lines.append(f"{head} | no plan | - | - | - | - | {r['error']} |")
             continue
         run = r["tests"]["lift"]
         note = _fallback_note(r.get("fallback", []))
         if "reason" in run:
-            lines.append(f"| {r['object']} | {r['grip']} | False | - | - | - | - | "
+            lines.append(f"{head} | False | - | - | - | - | "
                          f"{'; '.join(filter(None, (run['reason'], note)))} |")
             continue
-        lines.append(f"| {r['object']} | {r['grip']} | {run['success']} | {100 * run['rise_m']:.1f} | "
+        lines.append(f"{head} | {run['success']} | {100 * run['rise_m']:.1f} | "
                      f"{1000 * run['max_position_error_m']:.1f} | {run['max_angle_error_deg']:.1f} | "
                      f"{_cell(run.get('lp_min_friction'))} | {note} |")
+    for key, name in (("by_grip", "grip"), ("by_seed", "seed")):
+        if key in summary:
+            lines += _breakdown(name, summary[key])
     return "\n".join(lines)

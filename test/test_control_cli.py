@@ -62,7 +62,7 @@ def test_fallback_tries_the_next_ranked_grips_and_reports_both_figures(monkeypat
     monkeypatch.setattr(synthesis, "default_synthesizer",
                         lambda: SimpleNamespace(rank_grips=lambda obj: ranked))
 
-    def synthesize(obj, grip):
+    def synthesize(obj, grip, seed=0):
         if grip == "tripod":
             raise ValueError("no collision-free grasp")
         return SimpleNamespace(object=obj, grip=grip)
@@ -92,3 +92,60 @@ def test_fallback_tries_the_next_ranked_grips_and_reports_both_figures(monkeypat
     text = markdown_set(summary)
     assert "1 / 2 held (first choice), 2 / 2 with fallback" in text
     assert "tripod no plan" in text and "disk True" in text
+
+
+def _request_args(**kw):
+    import argparse
+
+    return argparse.Namespace(**{"object": ["set"], "grip": "auto", "seed": "0", **kw})
+
+
+def test_requests_expand_objects_grips_and_seeds() -> None:
+    from grasp_synthesis.grips import GRIPS
+    from physics_control import cli
+
+    every = cli.requests(_request_args(object=["cube:0.05", "sphere:0.03"], grip="every", seed="0,3"))
+    assert len(every) == 2 * len(GRIPS) * 2
+    assert every[:2] == [("cube:0.05", next(iter(GRIPS)), 0), ("cube:0.05", next(iter(GRIPS)), 3)]
+    assert {g for _, g, _ in every} == set(GRIPS)
+    assert len(cli.requests(_request_args())) == len(cli.OBJECT_SET)
+    assert cli.requests(_request_args(object=["cube:0.05"], grip="auto,hook")) == [
+        ("cube:0.05", "auto", 0), ("cube:0.05", "hook", 0)]
+    with pytest.raises(ValueError, match="unknown grip 'fist'"):
+        cli.requests(_request_args(grip="hook,fist"))
+    with pytest.raises(ValueError, match="--seed takes integers"):
+        cli.requests(_request_args(seed="1,x"))
+
+
+def test_a_refused_request_is_listed_but_not_counted_among_the_lifts() -> None:
+    from physics_control import cli
+    from physics_control.report import markdown_set
+
+    lift = {"success": True, "rise_m": 0.1, "max_position_error_m": 0.004, "max_angle_error_deg": 3.0}
+    held = {"object": "cube", "grip": "hook", "seed": 0, "lift_success": True, "tests": {"lift": lift}}
+    lost = {"object": "cube", "grip": "disk", "seed": 1, "lift_success": False,
+            "tests": {"lift": {**lift, "success": False}}}
+    refused = {"object": "cube", "grip": "disk", "seed": 0, "error": "no collision-free grasp"}
+    summary = cli._set_summary([held, lost, refused], "full")
+    assert (summary["requests"], summary["attempted"], summary["no_plan"]) == (3, 2, 1)
+    assert summary["lift_success"] == 1 and summary["lift_success_rate"] == 0.5
+    assert summary["by_grip"]["disk"] == {"requests": 2, "no_plan": 1, "attempted": 1,
+                                          "lift_success": 0, "lift_success_rate": 0.0}
+    assert summary["by_seed"]["0"]["lift_success"] == 1
+    text = markdown_set(summary)
+    assert "1 / 2 held (first choice); 1 of 3 requests without a plan" in text
+    assert "| cube | disk | 0 | no plan |" in text and "| disk | 0 / 1 | 1 |" in text
+
+
+def test_several_requests_run_in_parallel_processes(tmp_path) -> None:
+    out = tmp_path / "set.json"
+    done = _handgrasp("eval-grasp", "--object", "cube:0.07", "--plan", "fixture", "--grip",
+                      "power,hook", "--seed", "0,1", "--jobs", "2", "--json", str(out),
+                      timeout=300)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(out.read_text())
+    assert [(r["grip"], r["seed"]) for r in summary["objects"]] == [
+        ("power", 0), ("power", 1), ("hook", 0), ("hook", 1)]
+    assert summary["attempted"] == 2 and summary["lift_success"] == 2  # the fixture holds
+    assert summary["no_plan"] == 2 and "power grasp only" in summary["objects"][2]["error"]
+    assert summary["by_grip"]["hook"]["no_plan"] == 2
