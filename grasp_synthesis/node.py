@@ -7,12 +7,18 @@ pose per frame) and ``/grasp/result`` (std_msgs/String, JSON: the plan's figures
 ``{"ok": false, "reason": ...}`` for a request no grasp can satisfy; then nothing is published
 on the trajectory topics). Outputs are latched, so a controller that starts later still gets
 the last plan. Synthesis runs on a worker thread that always takes the newest request.
+
+The ``object`` parameter (with ``grip``, ``mass``, ``friction``) makes one request at start-up,
+as if it had arrived on the topic: a graph can plan a grasp without a request publisher
+(``handgrasp launch grasp object:=cube:0.05``).
 """
 
 from __future__ import annotations
 
 import threading
 import time
+
+import numpy as np
 
 import handgrasp.runtime as rt
 
@@ -30,6 +36,15 @@ class GraspSynthesizerNode(rt.Node):
         self.frame_id = p("frame_id", WORLD_FRAME, rt.describe("frame of the trajectories")).value
         self.seed = p("seed", 0, rt.describe("random seed of the swarm",
                                              int_range=(0, 2**31 - 1))).value
+        startup = {
+            "spec": p("object", "", rt.describe(
+                "object spec to plan at start-up ('': only requests on /grasp/request)")).value,
+            "grip": p("grip", "auto", rt.describe("grip mode of the start-up request")).value,
+            "mass": p("mass", 0.0, rt.describe("kg, start-up request (0: the object's default)",
+                                               float_range=(0.0, 100.0))).value or None,
+            "friction": p("friction", 0.0, rt.describe(
+                "start-up request (0: the object's default)", float_range=(0.0, 10.0))).value or None,
+            "object_pose": np.array([0, 0, 0, 0, 0, 0, 1.0]), "target": None}
         from .synthesis import default_synthesizer
 
         try:
@@ -39,7 +54,7 @@ class GraspSynthesizerNode(rt.Node):
         self.pubs = {topic: self.create_publisher(rt.get_message(type_name), topic, rt.LATCHED_QOS)
                      for topic, type_name in OUTPUT_TYPES.items()}
         self.create_subscription(GraspRequest, REQUEST_TOPIC, self.on_request, rt.STATE_QOS)
-        self._pending = None
+        self._pending = startup if startup["spec"] else None
         self._wake = threading.Condition()
         self._worker = threading.Thread(target=self._work, daemon=True)
         self._worker.start()
@@ -47,7 +62,7 @@ class GraspSynthesizerNode(rt.Node):
 
     def on_request(self, msg) -> None:
         with self._wake:
-            self._pending = msg
+            self._pending = request_fields(msg)
             self._wake.notify()
 
     def _work(self) -> None:
@@ -55,13 +70,14 @@ class GraspSynthesizerNode(rt.Node):
             with self._wake:
                 while self._pending is None:
                     self._wake.wait()
-                msg, self._pending = self._pending, None
-            self._handle(msg)
+                fields, self._pending = self._pending, None
+            self._handle(fields)
 
-    def _handle(self, msg) -> None:
+    def _handle(self, fields: dict) -> None:
+        """Synthesize one request (:func:`request_fields`' dict) and publish the plan or the
+        reason there is none."""
         from .objects import parse_object_spec
 
-        fields = request_fields(msg)
         try:
             obj = parse_object_spec(fields["spec"], fields["mass"], fields["friction"])
             plan = self.synthesizer.synthesize(obj, fields["grip"], fields["target"], self.seed,

@@ -1,8 +1,9 @@
 # The demo graph (`handgrasp demo`, `handgrasp launch demo`, `ros2 launch handgrasp demo.launch.py`):
 # the synthetic time-of-flight camera performs a motion script with ground truth, the hand
 # tracker follows it (with the subject's true shape until shape modelling lands), and the
-# recorder keeps camera, ground truth and tracking in a bag. The grasping nodes join this graph
-# as they land. Format: launch_scripts/README.md.
+# recorder keeps camera, ground truth and tracking in a bag. The grasping nodes run in their own
+# graph (grasp.graph.yaml) until the performance interface joins them to the tracker.
+# Format: launch_scripts/README.md.
 name: demo
 arguments:
   sequence: {default: asl_poses, description: "motion script (asl_poses, finger_sweep, fast_rotation, ...)"}

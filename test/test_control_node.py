@@ -84,3 +84,30 @@ def test_mismatched_joint_names_end_in_a_clear_result(probe: TopicProbe) -> None
     assert not summary["ok"]
     assert "joint names do not match" in summary["reason"] and "index_mcp_flex" in summary["reason"]
     assert proc.returncode == 1, err
+
+
+def test_the_grasp_graph_plans_simulates_and_records_a_grasp(tmp_path) -> None:
+    """``handgrasp launch grasp``: the synthesizer's start-up request, the controller's lift of
+    its plan and the recorder, as separate processes over DDS; the bag holds plan and result."""
+    from handgrasp.bag import BagReader
+    from handgrasp.msg.cdr import deserialize
+
+    bag = tmp_path / "grasp_bag"
+    done = subprocess.run([sys.executable, "-m", "handgrasp", "launch", "grasp",
+                           "object:=cube:0.05", "realtime_factor:=0", f"output:={bag}",
+                           "--log-dir", str(tmp_path / "logs")],
+                          capture_output=True, text=True, timeout=240)
+    assert done.returncode == 0, done.stdout[-3000:]
+    assert "required node 'grasp_controller' has exited" in done.stdout
+    reader = BagReader(bag)
+    assert {"/grasp/trajectory", "/grasp/result", "/sim/hand/joint_states", "/sim/object/pose",
+            "/sim/result"} <= set(reader.topics)
+    (plan,) = [json.loads(deserialize(m.data, m.type_name).data)
+               for m in reader.messages(["/grasp/result"])]
+    (simulated,) = [json.loads(deserialize(m.data, m.type_name).data)
+                    for m in reader.messages(["/sim/result"])]
+    assert plan["object"] == "cube:0.05" and plan["lp_feasible"]
+    assert simulated["ok"] and simulated["grip"] == plan["grip"], simulated
+    heights = [deserialize(m.data, m.type_name).pose.position.z
+               for m in reader.messages(["/sim/object/pose"])]
+    assert max(heights) - heights[0] > 0.02  # the plan's manipulation lifts it
