@@ -66,10 +66,28 @@ def _breakdown(name: str, counts: dict[str, dict]) -> list[str]:
     return lines
 
 
+def _matrix(reports: list[dict]) -> list[str]:
+    """Objects x grips: held / lifted over the seeds (and how many requests had no plan)."""
+    objects = list(dict.fromkeys(r["object"] for r in reports))
+    grips = list(dict.fromkeys(r.get("grip") for r in reports))
+    lines = ["", "| object | " + " | ".join(map(str, grips)) + " |",
+             "|---|" + "---|" * len(grips)]
+    for obj in objects:
+        cells = []
+        for grip in grips:
+            runs = [r for r in reports if r["object"] == obj and r.get("grip") == grip]
+            lifted = [r for r in runs if "lift_success" in r]
+            cell = f"{sum(bool(r['lift_success']) for r in lifted)} / {len(lifted)}" if lifted else "-"
+            refused = len(runs) - len(lifted)
+            cells.append(cell + (f" ({refused} no plan)" if refused else ""))
+        lines.append(f"| {obj} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def markdown_set(summary: dict) -> str:
     """A set of requests: one row per (object, grip, seed): the lift test of its first-choice
     plan (the fallback plans' lifts in the note); a refused request with its reason. Tables
-    per grip and per seed when there are several."""
+    per grip and per seed when there are several, and objects x grips when several grips."""
     title = (f"## Lift and hold, controller {summary['controller']}: "
              f"{summary['lift_success']} / {summary['attempted']} held (first choice)")
     if any("fallback" in r for r in summary["objects"]):
@@ -96,4 +114,6 @@ def markdown_set(summary: dict) -> str:
     for key, name in (("by_grip", "grip"), ("by_seed", "seed")):
         if key in summary:
             lines += _breakdown(name, summary[key])
+    if "by_grip" in summary:
+        lines += _matrix(summary["objects"])
     return "\n".join(lines)

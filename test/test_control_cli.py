@@ -135,6 +135,7 @@ def test_a_refused_request_is_listed_but_not_counted_among_the_lifts() -> None:
     text = markdown_set(summary)
     assert "1 / 2 held (first choice); 1 of 3 requests without a plan" in text
     assert "| cube | disk | 0 | no plan |" in text and "| disk | 0 / 1 | 1 |" in text
+    assert "| object | hook | disk |" in text and "| cube | 1 / 1 | 0 / 1 (1 no plan) |" in text
 
 
 def test_several_requests_run_in_parallel_processes(tmp_path) -> None:
