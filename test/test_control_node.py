@@ -86,6 +86,26 @@ def test_mismatched_joint_names_end_in_a_clear_result(probe: TopicProbe) -> None
     assert proc.returncode == 1, err
 
 
+def test_a_refused_request_ends_in_a_clear_result_instead_of_a_wait(probe: TopicProbe) -> None:
+    results = probe.subscribe("/sim/result", "std_msgs/msg/String", rt.LATCHED_QOS)
+    plans = probe.publisher("/grasp/result", "std_msgs/msg/String")
+    proc = _controller("exit_when_done:=true")
+    try:
+        probe.wait_for_subscribers(plans, timeout=60)
+        refusal = {"ok": False, "object": "cube:0.3", "reason": "object too large for the hand"}
+        plans.publish(rt.get_message("std_msgs/msg/String")(data=json.dumps(refusal)))
+        probe.spin_until(lambda: len(results) > 0, 60, "the controller's verdict")
+        _out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    summary = json.loads(results.messages[-1].data)
+    assert not summary["ok"]
+    assert summary["reason"] == ("no simulation: the synthesizer refused the request: "
+                                 "object too large for the hand")
+    assert proc.returncode == 1, err
+
+
 def test_the_grasp_graph_plans_simulates_and_records_a_grasp(tmp_path) -> None:
     """``handgrasp launch grasp``: the synthesizer's start-up request, the controller's lift of
     its plan and the recorder, as separate processes over DDS; the bag holds plan and result."""

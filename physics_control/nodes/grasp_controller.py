@@ -10,11 +10,13 @@ times real time (0: as fast as it goes), publishing every ``publish_every`` step
 touching hand link, in a TF frame at its centre of pressure), ``/sim/contacts/markers`` (arrows)
 and ``/tf``; at the end ``/sim/result`` (std_msgs/String, JSON): held or not, errors, timings,
 or why there was no simulation (joint names that don't match, an object with no mass, a
-diverging simulation).
+diverging simulation, a request the synthesizer refused: its ``/grasp/result`` with ``ok``
+false ends the wait for a trajectory).
 """
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 from typing import Any
@@ -100,6 +102,13 @@ class GraspControllerNode(rt.Node):
 
     # -- input ------------------------------------------------------------------------------
     def _on_input(self, kind: str, msg: Any) -> None:
+        if kind == "result" and (refusal := _refusal(msg.data)) is not None:
+            # no trajectory follows a refused request: say so instead of waiting for one
+            self._inputs.clear()
+            with self._wake:
+                self._pending = ("refused", refusal)
+                self._wake.notify()
+            return
         self._inputs[kind] = msg
         trajectory, result = self._inputs.get("trajectory"), self._inputs.get("result")
         if trajectory is None or result is None:
@@ -113,6 +122,8 @@ class GraspControllerNode(rt.Node):
 
     def _plan(self, request: tuple[str, Any]) -> GraspPlan:
         kind, data = request
+        if kind == "refused":
+            raise ValueError(f"the synthesizer refused the request: {data}")
         if kind == "fixture":
             from grasp_synthesis.objects import parse_object_spec
 
@@ -203,6 +214,18 @@ class GraspControllerNode(rt.Node):
             self._stop = True
             self._wake.notify()
         super().destroy_node()
+
+
+def _refusal(text: str) -> str | None:
+    """The reason of a synthesizer result that refuses its request (``ok`` false), else None
+    (a plan, or text the plan parser will judge)."""
+    try:
+        figures = json.loads(text)
+    except ValueError:
+        return None
+    if isinstance(figures, dict) and figures.get("ok") is False:
+        return str(figures.get("reason", "no reason given"))
+    return None
 
 
 def main(args: list[str] | None = None) -> int:
