@@ -23,6 +23,19 @@ def _controller(*parameters: str) -> subprocess.Popen:
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
+def _verdict(probe: TopicProbe, results, proc: subprocess.Popen,
+             timeout: float = 60) -> tuple[dict, str]:
+    """The controller's /sim/result and its stderr, once it has answered and exited (killed if
+    it has not)."""
+    try:
+        probe.spin_until(lambda: len(results) > 0, timeout, "the controller's verdict")
+        _out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return json.loads(results.messages[-1].data), err
+
+
 def test_simulates_the_fixture_grasp_and_publishes_it(probe: TopicProbe) -> None:
     joints = probe.subscribe("/sim/hand/joint_states", "sensor_msgs/msg/JointState")
     poses = probe.subscribe("/sim/object/pose", "geometry_msgs/msg/PoseStamped")
@@ -32,14 +45,8 @@ def test_simulates_the_fixture_grasp_and_publishes_it(probe: TopicProbe) -> None
     results = probe.subscribe("/sim/result", "std_msgs/msg/String", rt.LATCHED_QOS)
     proc = _controller("plan:=fixture", "object:=cube:0.07", "realtime_factor:=1.5",
                        "exit_when_done:=true")
-    try:
-        probe.spin_until(lambda: len(results) > 0, 120, "the simulation's result")
-        _out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    summary, err = _verdict(probe, results, proc, timeout=120)
     assert proc.returncode == 0, err
-    summary = json.loads(results.messages[-1].data)
     assert summary["ok"], summary
     assert summary["rise_m"] > 0.05 and summary["qp_ms"] > 0
     assert list(joints.messages[-1].name) == list(JOINT_NAMES_33)
@@ -75,12 +82,8 @@ def test_mismatched_joint_names_end_in_a_clear_result(probe: TopicProbe) -> None
                                                                  "manipulation": 2}}
         trajectories.publish(msg)
         plans.publish(String(data=json.dumps(info)))
-        probe.spin_until(lambda: len(results) > 0, 60, "the controller's verdict")
-        _out, err = proc.communicate(timeout=30)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-    summary = json.loads(results.messages[-1].data)
+        summary, err = _verdict(probe, results, proc)
     assert not summary["ok"]
     assert "joint names do not match" in summary["reason"] and "index_mcp_flex" in summary["reason"]
     assert proc.returncode == 1, err
@@ -94,12 +97,8 @@ def test_a_refused_request_ends_in_a_clear_result_instead_of_a_wait(probe: Topic
         probe.wait_for_subscribers(plans, timeout=60)
         refusal = {"ok": False, "object": "cube:0.3", "reason": "object too large for the hand"}
         plans.publish(rt.get_message("std_msgs/msg/String")(data=json.dumps(refusal)))
-        probe.spin_until(lambda: len(results) > 0, 60, "the controller's verdict")
-        _out, err = proc.communicate(timeout=30)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-    summary = json.loads(results.messages[-1].data)
+        summary, err = _verdict(probe, results, proc)
     assert not summary["ok"]
     assert summary["reason"] == ("no simulation: the synthesizer refused the request: "
                                  "object too large for the hand")
