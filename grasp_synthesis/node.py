@@ -18,8 +18,6 @@ from __future__ import annotations
 import threading
 import time
 
-import numpy as np
-
 import handgrasp.runtime as rt
 
 from .messages import (OBJECT_TOPIC, OUTPUT_TYPES, RESULT_TOPIC, TRAJECTORY_TOPIC, WORLD_FRAME,
@@ -36,15 +34,15 @@ class GraspSynthesizerNode(rt.Node):
         self.frame_id = p("frame_id", WORLD_FRAME, rt.describe("frame of the trajectories")).value
         self.seed = p("seed", 0, rt.describe("random seed of the swarm",
                                              int_range=(0, 2**31 - 1))).value
-        startup = {
-            "spec": p("object", "", rt.describe(
-                "object spec to plan at start-up ('': only requests on /grasp/request)")).value,
-            "grip": p("grip", "auto", rt.describe("grip mode of the start-up request")).value,
-            "mass": p("mass", 0.0, rt.describe("kg, start-up request (0: the object's default)",
-                                               float_range=(0.0, 100.0))).value or None,
-            "friction": p("friction", 0.0, rt.describe(
-                "start-up request (0: the object's default)", float_range=(0.0, 10.0))).value or None,
-            "object_pose": np.array([0, 0, 0, 0, 0, 0, 1.0]), "target": None}
+        # the start-up request, as a message, so that it is read as the topic's are
+        startup = GraspRequest()
+        startup.object_spec = p("object", "", rt.describe(
+            "object spec to plan at start-up ('': only requests on /grasp/request)")).value
+        startup.grip = p("grip", "auto", rt.describe("grip mode of the start-up request")).value
+        startup.mass = p("mass", 0.0, rt.describe("kg, start-up request (0: the object's default)",
+                                                  float_range=(0.0, 100.0))).value
+        startup.friction = p("friction", 0.0, rt.describe(
+            "start-up request (0: the object's default)", float_range=(0.0, 10.0))).value
         from .synthesis import default_synthesizer
 
         try:
@@ -54,7 +52,7 @@ class GraspSynthesizerNode(rt.Node):
         self.pubs = {topic: self.create_publisher(rt.get_message(type_name), topic, rt.LATCHED_QOS)
                      for topic, type_name in OUTPUT_TYPES.items()}
         self.create_subscription(GraspRequest, REQUEST_TOPIC, self.on_request, rt.STATE_QOS)
-        self._pending = startup if startup["spec"] else None
+        self._pending = request_fields(startup) if startup.object_spec else None
         self._wake = threading.Condition()
         self._worker = threading.Thread(target=self._work, daemon=True)
         self._worker.start()

@@ -229,7 +229,8 @@ def _counts(reports: list[dict]) -> dict:
 
 def _set_summary(reports: list[dict], controller: str) -> dict:
     """The set's figures: a refused request (no plan, bad input) is not a lift; the rate is
-    held / lifted. Broken down by grip and by seed when there are several."""
+    held / lifted. Broken down by grip and by seed when there are several, and by object and
+    grip when there are several grips."""
     counts = _counts(reports)
     rescued = sum(any(t.get("lift", {}).get("success") for t in r.get("fallback", ()))
                   for r in reports if "lift_success" in r)
@@ -243,6 +244,11 @@ def _set_summary(reports: list[dict], controller: str) -> dict:
         if len(values) > 1:
             summary[name] = {str(v): _counts([r for r in reports if r.get(key) == v])
                              for v in values}
+    if "by_grip" in summary:
+        summary["by_object_grip"] = {
+            obj: {grip: _counts([r for r in reports if (r["object"], r.get("grip")) == (obj, grip)])
+                  for grip in summary["by_grip"]}
+            for obj in dict.fromkeys(r["object"] for r in reports)}
     return summary
 
 

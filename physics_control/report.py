@@ -66,20 +66,13 @@ def _breakdown(name: str, counts: dict[str, dict]) -> list[str]:
     return lines
 
 
-def _matrix(reports: list[dict]) -> list[str]:
+def _matrix(counts: dict[str, dict[str, dict]]) -> list[str]:
     """Objects x grips: held / lifted over the seeds (and how many requests had no plan)."""
-    objects = list(dict.fromkeys(r["object"] for r in reports))
-    grips = list(dict.fromkeys(r.get("grip") for r in reports))
-    lines = ["", "| object | " + " | ".join(map(str, grips)) + " |",
-             "|---|" + "---|" * len(grips)]
-    for obj in objects:
-        cells = []
-        for grip in grips:
-            runs = [r for r in reports if r["object"] == obj and r.get("grip") == grip]
-            lifted = [r for r in runs if "lift_success" in r]
-            cell = f"{sum(bool(r['lift_success']) for r in lifted)} / {len(lifted)}" if lifted else "-"
-            refused = len(runs) - len(lifted)
-            cells.append(cell + (f" ({refused} no plan)" if refused else ""))
+    grips = list(next(iter(counts.values())))
+    lines = ["", "| object | " + " | ".join(grips) + " |", "|---|" + "---|" * len(grips)]
+    for obj, row in counts.items():
+        cells = [(f"{c['lift_success']} / {c['attempted']}" if c["attempted"] else "-")
+                 + (f" ({c['no_plan']} no plan)" if c["no_plan"] else "") for c in row.values()]
         lines.append(f"| {obj} | " + " | ".join(cells) + " |")
     return lines
 
@@ -114,6 +107,6 @@ def markdown_set(summary: dict) -> str:
     for key, name in (("by_grip", "grip"), ("by_seed", "seed")):
         if key in summary:
             lines += _breakdown(name, summary[key])
-    if "by_grip" in summary:
-        lines += _matrix(summary["objects"])
+    if "by_object_grip" in summary:
+        lines += _matrix(summary["by_object_grip"])
     return "\n".join(lines)
