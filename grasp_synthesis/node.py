@@ -10,7 +10,9 @@ the last plan. Synthesis runs on a worker thread that always takes the newest re
 
 The ``object`` parameter (with ``grip``, ``mass``, ``friction``) makes one request at start-up,
 as if it had arrived on the topic: a graph can plan a grasp without a request publisher
-(``handgrasp launch grasp object:=cube:0.05``).
+(``handgrasp launch grasp object:=cube:0.05``). ``check:=pickup`` answers with the first
+candidate grasp that also picks the object up in a pybullet simulation
+(:mod:`physics_control.pickup`; the grasp graph's default).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import threading
 import time
 
 import handgrasp.runtime as rt
+from physics_control.options import PLAN_CHECKS
 
 from .messages import (OBJECT_TOPIC, OUTPUT_TYPES, RESULT_TOPIC, TRAJECTORY_TOPIC, WORLD_FRAME,
                        plan_messages, request_fields, result)
@@ -34,6 +37,17 @@ class GraspSynthesizerNode(rt.Node):
         self.frame_id = p("frame_id", WORLD_FRAME, rt.describe("frame of the trajectories")).value
         self.seed = p("seed", 0, rt.describe("random seed of the swarm",
                                              int_range=(0, 2**31 - 1))).value
+        check = p("check", "none", rt.describe(
+            "'pickup': answer with the first candidate grasp that picks the object up in a "
+            "pybullet simulation (about a second each); 'none': kinematic synthesis only")).value
+        if check not in PLAN_CHECKS:
+            raise rt.NodeConfigurationError(
+                f"parameter check must be one of {', '.join(PLAN_CHECKS)}, not {check!r}")
+        self.check = None
+        if check == "pickup":
+            from physics_control.pickup import pickup_check
+
+            self.check = pickup_check
         # the start-up request, as a message, so that it is read as the topic's are
         startup = GraspRequest()
         startup.object_spec = p("object", "", rt.describe(
@@ -79,7 +93,7 @@ class GraspSynthesizerNode(rt.Node):
         try:
             obj = parse_object_spec(fields["spec"], fields["mass"], fields["friction"])
             plan = self.synthesizer.synthesize(obj, fields["grip"], fields["target"], self.seed,
-                                               fields["object_pose"])
+                                               fields["object_pose"], check=self.check)
         except ValueError as exc:  # GraspSynthesisError, a bad spec or mesh
             self.get_logger().warning(f"grasp request refused: {exc}")
             self.pubs[RESULT_TOPIC].publish(result({"ok": False, "object": fields["spec"],
@@ -89,7 +103,9 @@ class GraspSynthesizerNode(rt.Node):
         for topic in (TRAJECTORY_TOPIC, OBJECT_TOPIC, RESULT_TOPIC):  # the result last
             self.pubs[topic].publish(messages[topic])
         self.get_logger().info(
-            f"{plan.grip} grasp of {obj.spec}: closing {plan.timings_ms['closing']:.0f} ms, "
+            f"{plan.grip} grasp of {obj.spec}: closing {plan.timings_ms['closing']:.0f} ms"
+            + (f" + {plan.checks} simulated pick-ups {plan.timings_ms['check']:.0f} ms"
+               if plan.checks else "") + ", "
             f"penetration {plan.max_penetration_mm:.2f} mm, LP feasible {plan.lp_feasible}")
 
 

@@ -66,6 +66,7 @@ class GraspPlan:
     timings_ms: dict[str, float]
     holding_force_n: float = float("nan")  # the LP's least total normal force (Eq. III.10)
     closing_max_penetration_mm: float = float("nan")  # over the closing frames (grid distance)
+    checks: int = 0  # plans of candidate grasps the synthesis's plan check simulated (0: none)
 
     def __post_init__(self) -> None:
         n = len(self.times)
@@ -97,6 +98,7 @@ class GraspPlan:
             "max_contact_distance_mm": float(self.max_contact_distance_mm),
             "holding_force_n": float(self.holding_force_n),
             "closing_max_penetration_mm": float(self.closing_max_penetration_mm),
+            "checks": int(self.checks),
             **{f"{name}_ms": float(value) for name, value in self.timings_ms.items()},
             "fps": FPS,
             "phase_ends": {k: int(v) for k, v in self.phase_ends.items()},

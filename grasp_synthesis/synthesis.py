@@ -16,10 +16,11 @@ object frame at ``object_pose`` (upright: a rotation about z only).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -116,6 +117,17 @@ class _Attempt:
     energy: float
     reason: str
     closing_depth_mm: float | None = None  # see Synthesizer.closing_depth_mm, once computed
+
+
+#: a further test of an acceptable closing attempt: "" to take it, else the reason not to
+Accept = Callable[[_Attempt], str]
+#: a test of a whole plan (a simulated pick-up, :mod:`physics_control.pickup`): "" or why not
+PlanCheck = Callable[[GraspPlan], str]
+#: the most plans one synthesis hands to its ``check`` before it gives up
+MAX_CHECKS = 12
+#: with a check, a requested grip gets up to this many swarms (seeds seed + k * CHECK_SEED_STEP)
+#: when the check turns down every acceptable grasp of the first
+CHECK_SWARMS, CHECK_SEED_STEP = 3, 1000
 
 
 class Synthesizer:
@@ -236,35 +248,53 @@ class Synthesizer:
     def close(self, obj: GraspObject, grips: str | tuple[str, ...], weights: Weights = Weights(),
               seed: int = 0, yaw0: float = 0.0, refine: bool = True,
               candidates: int = CANDIDATES, retry_screened: bool = True,
-              clearest: bool = False) -> _Attempt:
-        """An acceptable grasp among the ``candidates`` best particles of one swarm over
-        ``grips`` (one grip or several, see :meth:`attempts`), or the best failure (``reason``
-        non-empty): the least penetration + contact distance.
+              clearest: bool = False, accept: Accept | None = None) -> _Attempt:
+        """The first acceptable grasp in order of preference (:meth:`_preferred`) among the
+        ``candidates`` best particles of one swarm over ``grips`` (one grip or several, see
+        :meth:`attempts`), or the best failure (``reason`` non-empty): the least penetration
+        + contact distance, or when every acceptable one was turned down by ``accept``, the
+        first of those with ``accept``'s reason.
 
-        The acceptable grasp is the first one tried, or with ``clearest`` (auto) the one whose
-        closing motion goes least deep into the object or the table (:meth:`closing_depth_mm`;
-        ties, such as several that never penetrate, go to the first tried) among the first
-        :data:`AUTO_PASSING` that pass: the acceptance checks the grasp pose only, and a
+        ``accept(attempt)`` is a further test of an acceptable grasp ("" to take it, else why
+        not), such as a simulated pick-up (:meth:`synthesize`)."""
+        failures: list[_Attempt] = []
+        rejected: list[_Attempt] = []
+        for attempt in self._preferred(obj, self.attempts(obj, grips, weights, seed, yaw0, refine,
+                                                          candidates, retry_screened),
+                                       clearest, failures):
+            verdict = accept(attempt) if accept is not None else ""
+            if not verdict:
+                return attempt
+            rejected.append(dataclasses.replace(attempt, reason=verdict))
+        if rejected:
+            return rejected[0]
+        return min(failures, key=_miss)
+
+    def _preferred(self, obj: GraspObject, attempts: Iterator[_Attempt], clearest: bool,
+                   failures: list[_Attempt]) -> Iterator[_Attempt]:
+        """The acceptable ``attempts`` in order of preference, lazily; the others are appended
+        to ``failures``. Without ``clearest``: the order they are tried. With ``clearest``
+        (auto): by how little their closing motion goes into the object or the table
+        (:meth:`closing_depth_mm`), one that never does at once, the others compared
+        :data:`AUTO_PASSING` at a time: the acceptance checks the grasp pose only, and a
         closing that sweeps a finger through the object pushes it before the grasp (what the
-        physics lifts of the set's candidates showed). With ``clearest``, a candidate that holds
-        poorly (:func:`_holds_poorly`) is returned only if nothing else passes."""
-        best, passing, poor = None, [], []
-        for attempt in self.attempts(obj, grips, weights, seed, yaw0, refine, candidates,
-                                     retry_screened):
-            if not attempt.reason:
-                if clearest and _holds_poorly(obj, attempt):
-                    poor.append(attempt)
-                    continue
-                if not clearest or self.closing_depth_mm(obj, attempt) == 0.0:
-                    return attempt  # nothing later can be clearer
-                passing.append(attempt)
-                if len(passing) == AUTO_PASSING:
-                    break
-            elif best is None or _miss(attempt) < _miss(best):
-                best = attempt
-        if passing:
-            return min(passing, key=lambda a: self.closing_depth_mm(obj, a))
-        return poor[0] if poor else best
+        physics lifts of the set's candidates showed). A candidate that holds poorly
+        (:func:`_holds_poorly`) comes only after all others."""
+        waiting, poor = [], []
+        for attempt in attempts:
+            if attempt.reason:
+                failures.append(attempt)
+            elif clearest and _holds_poorly(obj, attempt):
+                poor.append(attempt)
+            elif not clearest or self.closing_depth_mm(obj, attempt) == 0.0:
+                yield attempt  # nothing later can be clearer
+            else:
+                waiting.append(attempt)
+                if len(waiting) == AUTO_PASSING:
+                    yield from sorted(waiting, key=lambda a: self.closing_depth_mm(obj, a))
+                    waiting = []
+        yield from sorted(waiting, key=lambda a: self.closing_depth_mm(obj, a))
+        yield from poor
 
     def attempts(self, obj: GraspObject, grips: str | tuple[str, ...], weights: Weights = Weights(),
                  seed: int = 0, yaw0: float = 0.0, refine: bool = True,
@@ -378,9 +408,30 @@ class Synthesizer:
         return sorted(scores, key=scores.get)
 
     def synthesize(self, obj: GraspObject, grip: str = "auto", target=None, seed: int = 0,
-                   object_pose=None, weights: Weights = Weights(), refine: bool = True) -> GraspPlan:
-        """The whole motion for ``obj`` (see the module docstring); GraspSynthesisError if none."""
+                   object_pose=None, weights: Weights = Weights(), refine: bool = True,
+                   check: PlanCheck | None = None, max_checks: int = MAX_CHECKS) -> GraspPlan:
+        """The whole motion for ``obj`` (see the module docstring); GraspSynthesisError if none.
+
+        ``check`` tests the whole plan of each acceptable grasp, in order of preference, until
+        one passes (at most ``max_checks`` plans; with auto, over its grips in turn, a
+        requested grip over up to :data:`CHECK_SWARMS` swarms): the synthesis then answers with
+        a grasp that also passed ``check`` or with the reason none did. The plan records how
+        many were checked and the time it took."""
         world_obj = _object_matrix(object_pose)
+        if max_checks < 1:
+            raise GraspSynthesisError(f"max_checks must be at least 1, not {max_checks}")
+        checked = {"count": 0, "ms": 0.0, "cpu_ms": 0.0}  # not part of the closing's timings
+
+        def accept(attempt: _Attempt) -> str:
+            if checked["count"] >= max_checks:
+                return f"not checked: {max_checks} plans were checked already"
+            started, cpu_started = time.perf_counter(), time.process_time()
+            verdict = check(self.assemble(obj, attempt.grip, attempt, world_obj, target))
+            checked["count"] += 1
+            checked["ms"] += 1000 * (time.perf_counter() - started)
+            checked["cpu_ms"] += 1000 * (time.process_time() - cpu_started)
+            return verdict
+
         if grip != "auto" and grip not in GRIPS:
             raise GraspSynthesisError(f"unknown grip mode {grip!r}; known: auto, {', '.join(GRIPS)}")
         if grip != "auto" and grip not in self.models:
@@ -398,26 +449,36 @@ class Synthesizer:
         # auto: one swarm over the best-matching grips; only if none passes (the fallback),
         # a swarm of its own for each other grip in turn
         failures = []
-        for grips in [tuple(ranked[:AUTO_GRIPS]), *((g,) for g in ranked[AUTO_GRIPS:])]:
-            attempt = self.close(obj, grips, weights, seed, refine=refine,
+        swarms = [(tuple(ranked[:AUTO_GRIPS]), seed), *(((g,), seed) for g in ranked[AUTO_GRIPS:])]
+        if check is not None and grip != "auto":  # more candidates of the grip for the check
+            swarms += [((grip,), seed + CHECK_SEED_STEP * k) for k in range(1, CHECK_SWARMS)]
+        for grips, swarm_seed in swarms:
+            if check is not None and checked["count"] >= max_checks:
+                break
+            attempt = self.close(obj, grips, weights, swarm_seed, refine=refine,
                                  candidates=AUTO_CANDIDATES if grip == "auto" else CANDIDATES,
-                                 retry_screened=grip != "auto", clearest=grip == "auto")
+                                 retry_screened=grip != "auto", clearest=grip == "auto",
+                                 accept=accept if check is not None else None)
             if not attempt.reason:
                 break
             failures.append(attempt)
-        closing_ms = 1000 * (time.perf_counter() - started)
-        closing_cpu_ms = 1000 * (time.process_time() - cpu)
+        closing_ms = 1000 * (time.perf_counter() - started) - checked["ms"]
+        closing_cpu_ms = 1000 * (time.process_time() - cpu) - checked["cpu_ms"]
         if attempt.reason:
             detail = "; ".join(f"{a.grip}: {a.reason}" for a in failures)
             heavy = all(a.penetration_mm <= MAX_PENETRATION_MM and a.contact_mm <= MAX_CONTACT_MM
                         for a in failures)
-            lead = (f"no grasp can hold {obj.mass:g} kg at friction {obj.friction:g} (LP of "
+            lead = (f"none of the {checked['count']} acceptable grasps passed the plan check"
+                    if checked["count"] else
+                    f"no grasp can hold {obj.mass:g} kg at friction {obj.friction:g} (LP of "
                     "Eq. III.10-16 infeasible: too heavy or too slippery)" if heavy
                     else "no collision-free grasp in contact was found")
             raise GraspSynthesisError(f"{lead}; best candidates: {detail}")
-        grip = attempt.grip
-        return self.assemble(obj, grip, attempt, world_obj, target,
-                             {"closing": closing_ms, "closing_cpu": closing_cpu_ms, "sdf": sdf_ms})
+        timings = {"closing": closing_ms, "closing_cpu": closing_cpu_ms, "sdf": sdf_ms}
+        if check is not None:
+            timings["check"] = checked["ms"]
+        plan = self.assemble(obj, attempt.grip, attempt, world_obj, target, timings)
+        return dataclasses.replace(plan, checks=checked["count"]) if check is not None else plan
 
     def assemble(self, obj: GraspObject, grip: str, attempt: _Attempt,
                  world_obj: np.ndarray | None = None, target=None,
@@ -585,6 +646,6 @@ def default_synthesizer() -> Synthesizer:
 
 
 def synthesize(obj: GraspObject, grip: str = "auto", target=None, seed: int = 0,
-               object_pose=None) -> GraspPlan:
+               object_pose=None, check: PlanCheck | None = None) -> GraspPlan:
     """Synthesise the reach-close-manipulate motion of ``obj`` (see :class:`Synthesizer`)."""
-    return default_synthesizer().synthesize(obj, grip, target, seed, object_pose)
+    return default_synthesizer().synthesize(obj, grip, target, seed, object_pose, check=check)

@@ -1,6 +1,6 @@
 # The grasping graph (`handgrasp launch grasp object:=SPEC`, `ros2 launch handgrasp
 # grasp.launch.py object:=SPEC`): the synthesizer plans a grasp of the object at start-up (and
-# any later request on /grasp/request), the controller simulates it in pybullet with the
+# any later request on /grasp/request), checking its candidates by a simulated pick-up, the controller simulates it in pybullet with the
 # contact-force controller and ends the graph when the lift and hold are done (exit code 1 if
 # the object was not held), and the recorder keeps plan and simulation in a bag.
 # Format: launch_scripts/README.md.
@@ -11,6 +11,7 @@ arguments:
   mass: {default: 0.0, description: "kg (0: the object's default)"}
   friction: {default: 0.0, description: "friction coefficient (0: the object's default)"}
   seed: {default: 0, description: the synthesizer's random seed}
+  check: {default: pickup, description: "pickup: the first candidate grasp that picks the object up in simulation; none: the first kinematically acceptable"}
   controller: {default: full, description: "full, pd or pd_gravity"}
   realtime_factor: {default: 1.0, description: "simulated seconds per wall second (0: as fast as possible)"}
   output: {default: grasp_recording, description: the bag directory the recorder creates}
@@ -23,6 +24,7 @@ nodes:
       mass: $(arg mass)
       friction: $(arg friction)
       seed: $(arg seed)
+      check: $(arg check)
   - name: grasp_controller
     executable: grasp_controller
     parameters:

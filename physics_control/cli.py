@@ -5,8 +5,9 @@ friction, transfer) and the summary figures. Several requests (``--object set`` 
 ``--object``, ``--grip every`` or a comma-separated list of grips, ``--seed`` with several plan
 seeds): the lift test of each (object, grip, seed), one row each; a request the synthesizer
 refuses is listed with its reason and not counted among the lifts. ``--jobs N`` runs them in N
-processes. Plans come from grasp synthesis (``--plan synthesized``, the default) or the scripted
-power grasp fixture (``--plan fixture``, a test tool that needs no synthesis). ``--fallback N``:
+processes. Plans come from grasp synthesis (``--plan synthesized``, the default: its candidate
+grasps checked by a simulated pick-up, ``--check pickup``, unless ``--check none``) or the
+scripted power grasp fixture (``--plan fixture``, a test tool that needs no synthesis). ``--fallback N``:
 when a synthesized plan's lift fails, the lifts of up to N plans of the synthesizer's next-ranked
 grips are simulated too, until one holds (reported beside the first choice, never instead of it).
 """
@@ -27,7 +28,7 @@ OBJECT_SET = ("cube:0.05", "cube:0.07", "cube:0.09", "cube:0.11", "cylinder:0.03
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from .options import MODES, TESTS
+    from .options import MODES, PLAN_CHECKS, TESTS
 
     parser = subparsers.add_parser("eval-grasp", help="physics-based grasp control: evaluation",
                                    description=__doc__,
@@ -43,6 +44,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="simulate up to N requests at once, one process each (default 1)")
     parser.add_argument("--plan", choices=("synthesized", "fixture"), default="synthesized",
                         help="where the kinematic plan comes from (default: synthesized)")
+    parser.add_argument("--check", choices=PLAN_CHECKS, default="pickup",
+                        help="test each synthesized candidate grasp by a simulated pick-up and "
+                             "answer with the first that holds (default), or take the "
+                             "synthesizer's first acceptable grasp unsimulated ('none')")
     parser.add_argument("--mass", type=float, help="object mass, kg")
     parser.add_argument("--friction", type=float, help="object friction coefficient")
     parser.add_argument("--controller", choices=MODES, default="full")
@@ -77,8 +82,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def make_plan(spec: str, grip: str, source: str, mass: float | None, friction: float | None,
-              seed: int = 0):
-    """The grasp plan for one object: ValueError (with the reason) when there is none."""
+              seed: int = 0, check: str = "none"):
+    """The grasp plan for one object (synthesized: its candidates checked by a simulated
+    pick-up with ``check="pickup"``): ValueError (with the reason) when there is none."""
     from grasp_synthesis.objects import parse_object_spec
 
     obj = parse_object_spec(spec, mass=mass, friction=friction)
@@ -92,6 +98,10 @@ def make_plan(spec: str, grip: str, source: str, mass: float | None, friction: f
         from grasp_synthesis.synthesis import synthesize
     except ImportError as error:
         raise ValueError(f"grasp synthesis is not available ({error}); use --plan fixture") from None
+    if check == "pickup":
+        from .pickup import pickup_check
+
+        return synthesize(obj, grip=grip, seed=seed, check=pickup_check)
     return synthesize(obj, grip=grip, seed=seed)
 
 
@@ -121,12 +131,13 @@ def run_request(request: tuple[str, str, int], args: argparse.Namespace, tests: 
     spec, grip, seed = request
     start = time.perf_counter()
     try:
-        plan = make_plan(spec, grip, args.plan, args.mass, args.friction, seed)
+        plan = make_plan(spec, grip, args.plan, args.mass, args.friction, seed, args.check)
         report = evaluate(plan, args.controller, tests if single else ("lift",),
                           table=_gains(args.object_gains), **_qp_options(args),
                           on_world=_snapshot_writer(args.snapshots, request, single),
                           progress=(lambda label: print(f"  {label}", file=sys.stderr))
                           if single else None)
+        report["plan_checks"] = plan.checks
         if args.fallback and args.plan == "synthesized" and not report.get("lift_success"):
             report["fallback"] = _fallback(plan, args, seed)
     except ValueError as error:  # no plan, bad spec, zero mass, ...
@@ -224,7 +235,8 @@ def _counts(reports: list[dict]) -> dict:
     ok = sum(bool(r["lift_success"]) for r in done)
     return {"requests": len(reports), "no_plan": len(reports) - len(done),
             "attempted": len(done), "lift_success": ok,
-            "lift_success_rate": ok / len(done) if done else None}
+            "lift_success_rate": ok / len(done) if done else None,
+            "held_of_requests": ok / len(reports) if reports else None}
 
 
 def _set_summary(reports: list[dict], controller: str) -> dict:

@@ -4,3 +4,5 @@
 MODES: tuple[str, ...] = ("full", "pd", "pd_gravity")
 #: the evaluation's tests
 TESTS: tuple[str, ...] = ("lift", "hold6", "balls", "pulses", "mass", "friction", "transfer")
+#: how grasp synthesis may check its candidate grasps before answering (physics_control.pickup)
+PLAN_CHECKS: tuple[str, ...] = ("pickup", "none")

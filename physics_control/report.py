@@ -88,10 +88,12 @@ def markdown_set(summary: dict) -> str:
     if summary.get("no_plan"):
         title += f"; {summary['no_plan']} of {summary['requests']} requests without a plan"
     lines = [title, "",
-             "| object | grip | seed | success | rise cm | max pos err mm | max angle err deg | "
-             "LP min friction | note |", "|---|---|---|---|---|---|---|---|---|"]
+             "| object | grip | seed | plans checked | success | rise cm | max pos err mm | "
+             "max angle err deg | LP min friction | note |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary["objects"]:
-        head = f"| {r['object']} | {r.get('grip', '-')} | {r.get('seed', '-')}"
+        head = (f"| {r['object']} | {r.get('grip', '-')} | {r.get('seed', '-')} | "
+                f"{_cell(r.get('plan_checks'))}")
         if "error" in r:
             lines.append(f"{head} | no plan | - | - | - | - | {r['error']} |")
             continue

@@ -25,6 +25,19 @@ def test_an_object_without_mass_stops_with_a_message_and_a_summary(tmp_path) -> 
     assert "No result" in (tmp_path / "report.md").read_text()
 
 
+def test_synthesized_plans_are_checked_by_a_pickup_unless_asked_not_to(tmp_path) -> None:
+    out = tmp_path / "lift.json"
+    done = _handgrasp("eval-grasp", "--object", "cube:0.05", "--grip", "pinch_thumb_middle",
+                      "--tests", "lift", "--json", str(out), timeout=300)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(out.read_text())
+    assert report["plan_checks"] >= 1 and report["lift_success"] is True
+    done = _handgrasp("eval-grasp", "--object", "cube:0.05", "--grip", "pinch_thumb_middle",
+                      "--check", "none", "--tests", "lift", "--json", str(out), timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(out.read_text())["plan_checks"] == 0
+
+
 @pytest.mark.heavy
 def test_lift_report_has_the_issues_figures(tmp_path) -> None:
     out = tmp_path / "lift.json"
@@ -130,11 +143,13 @@ def test_a_refused_request_is_listed_but_not_counted_among_the_lifts() -> None:
     assert (summary["requests"], summary["attempted"], summary["no_plan"]) == (3, 2, 1)
     assert summary["lift_success"] == 1 and summary["lift_success_rate"] == 0.5
     assert summary["by_grip"]["disk"] == {"requests": 2, "no_plan": 1, "attempted": 1,
-                                          "lift_success": 0, "lift_success_rate": 0.0}
+                                          "lift_success": 0, "lift_success_rate": 0.0,
+                                          "held_of_requests": 0.0}
+    assert summary["held_of_requests"] == pytest.approx(1 / 3)
     assert summary["by_seed"]["0"]["lift_success"] == 1
     text = markdown_set(summary)
     assert "1 / 2 held (first choice); 1 of 3 requests without a plan" in text
-    assert "| cube | disk | 0 | no plan |" in text and "| disk | 0 / 1 | 1 |" in text
+    assert "| cube | disk | 0 | - | no plan |" in text and "| disk | 0 / 1 | 1 |" in text
     assert "| object | hook | disk |" in text and "| cube | 1 / 1 | 0 / 1 (1 no plan) |" in text
 
 

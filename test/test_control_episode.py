@@ -203,3 +203,14 @@ def test_a_planned_link_off_the_object_is_queried_every_few_steps(sim) -> None:
     world._near[near] = (1, stale)
     world.reset_hand(reference.q[reference.grasp_start])  # a jump forgets kept points
     np.testing.assert_allclose(patch(), queried)
+
+
+def test_the_pickup_check_passes_a_holding_grasp_and_names_what_a_failing_one_did(plan) -> None:
+    from physics_control.pickup import PICKUP_HEIGHT, pickup, pickup_check
+
+    outcome = pickup(plan)
+    assert outcome["success"] and outcome["rise_m"] > 0.8 * PICKUP_HEIGHT
+    assert pickup_check(plan) == ""
+    icy = dataclasses.replace(plan, object=dataclasses.replace(plan.object, friction=0.02))
+    verdict = pickup_check(icy)
+    assert verdict.startswith("simulated pick-up: ") and ("rose" in verdict or "dropped" in verdict)

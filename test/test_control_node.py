@@ -106,8 +106,8 @@ def test_a_refused_request_ends_in_a_clear_result_instead_of_a_wait(probe: Topic
 
 
 def test_the_grasp_graph_plans_simulates_and_records_a_grasp(tmp_path) -> None:
-    """``handgrasp launch grasp``: the synthesizer's start-up request, the controller's lift of
-    its plan and the recorder, as separate processes over DDS; the bag holds plan and result."""
+    """``handgrasp launch grasp``: the synthesizer's start-up request (checked by a simulated
+    pick-up), the controller's lift of its plan and the recorder, as separate processes over DDS; the bag holds plan and result."""
     from handgrasp.bag import BagReader
     from handgrasp.msg.cdr import deserialize
 
@@ -126,6 +126,7 @@ def test_the_grasp_graph_plans_simulates_and_records_a_grasp(tmp_path) -> None:
     (simulated,) = [json.loads(deserialize(m.data, m.type_name).data)
                     for m in reader.messages(["/sim/result"])]
     assert plan["object"] == "cube:0.05" and plan["lp_feasible"]
+    assert plan["checks"] >= 1  # the graph's synthesizer checks its grasps by a pick-up
     assert simulated["ok"] and simulated["grip"] == plan["grip"], simulated
     heights = [deserialize(m.data, m.type_name).pose.position.z
                for m in reader.messages(["/sim/object/pose"])]

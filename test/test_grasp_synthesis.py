@@ -13,9 +13,10 @@ from grasp_synthesis.ik import refine_grasp
 from grasp_synthesis.objects import parse_object_spec
 from grasp_synthesis.plan import Contact, GraspSynthesisError
 from grasp_synthesis.sdf import exact_signed_distance
-from grasp_synthesis.synthesis import (AUTO_CANDIDATES, AUTO_GRIPS, PINCH_LEVER_M,
-                                       THUMB_OPPOSITION, _yaw_frame, default_synthesizer,
-                                       pinch_lever, synthesize, thumb_opposition)
+from grasp_synthesis.synthesis import (AUTO_CANDIDATES, AUTO_GRIPS, CANDIDATES, CHECK_SWARMS,
+                                       PINCH_LEVER_M, THUMB_OPPOSITION, _yaw_frame,
+                                       default_synthesizer, pinch_lever, synthesize,
+                                       thumb_opposition)
 from hand_tracking.model import BONE_NAMES
 from handgrasp.cli import main
 
@@ -264,3 +265,54 @@ def test_lp_screen_keeps_a_holding_grasp_and_rejects_one_resting_on_the_top_face
     above = attempt.q.copy()
     above[2] += 0.06  # every fingertip's nearest surface is now the top face: nothing lifts it
     assert not synth._holds_before_ik(obj, field, "spherical", above)
+
+
+def test_a_plan_check_turns_down_grasps_until_one_passes() -> None:
+    """``check`` sees whole plans, first the one synthesis would answer without it; a grasp it
+    turns down is replaced by the next acceptable one, and the plan says how many it saw."""
+    obj = parse_object_spec("cube:0.07")
+    unchecked = synthesize(obj, "spherical")
+    seen = []
+
+    def reject_first(plan) -> str:
+        seen.append(plan)
+        return "turned down" if len(seen) == 1 else ""
+
+    plan = synthesize(obj, "spherical", check=reject_first)
+    assert plan.checks == 2 and unchecked.checks == 0
+    assert np.array_equal(seen[0].hand_q, unchecked.hand_q)
+    assert np.array_equal(plan.hand_q, seen[1].hand_q)
+    assert not np.array_equal(plan.hand_q, unchecked.hand_q)
+    assert plan.max_penetration_mm <= 1.0 and plan.lp_feasible
+    assert plan.timings_ms["check"] >= 0.0 and "check" not in unchecked.timings_ms
+
+
+def test_synthesis_refuses_when_no_grasp_passes_the_plan_check() -> None:
+    synth = default_synthesizer()
+    calls = []
+
+    def never(plan) -> str:
+        calls.append(plan.grip)
+        return "dropped it"
+
+    with pytest.raises(GraspSynthesisError, match="none of the 3 acceptable grasps passed the "
+                                                  "plan check.*dropped it"):
+        synth.synthesize(parse_object_spec("cube:0.07"), "spherical", check=never, max_checks=3)
+    assert calls == ["spherical"] * 3
+
+
+def test_a_requested_grip_gets_more_swarms_when_the_check_turns_every_grasp_down() -> None:
+    synth = default_synthesizer()
+    obj = parse_object_spec("cube:0.07")
+    first_swarm = sum(not a.reason for a in synth.attempts(obj, "spherical"))
+    calls = []
+
+    def never(plan) -> str:
+        calls.append(plan)
+        return "dropped it"
+
+    with pytest.raises(GraspSynthesisError, match="passed the plan check"):
+        synth.synthesize(obj, "spherical", check=never, max_checks=100)
+    assert first_swarm < len(calls) <= CHECK_SWARMS * CANDIDATES
+    with pytest.raises(GraspSynthesisError, match="max_checks must be at least 1"):
+        synth.synthesize(obj, "spherical", check=never, max_checks=0)
