@@ -113,6 +113,7 @@ def test_the_tracker_follows_a_synthetic_take(probe: TopicProbe) -> None:
     ("hand_tracker", "predict_motion:=3", "'predict_motion' must be bool"),
     ("hand_tracker", "iterations:=0", "'iterations' = 0 is out of"),
     ("grasp_controller", "controller:=magic", "controller must be one of"),
+    ("grasp_synthesizer", "check:=magic", "check must be one of"),
 ])
 def test_a_bad_parameter_ends_with_one_line(executable: str, param: str, needle: str) -> None:
     """The node's constructor stops at the parameter; its teardown must not fail after it."""
