@@ -130,6 +130,31 @@ MAX_CHECKS = 12
 CHECK_SWARMS, CHECK_SEED_STEP = 3, 1000
 
 
+class _Checks:
+    """The plan check of one synthesis as an :data:`Accept`: each attempt's plan (``plan_of``)
+    checked, at most ``limit`` of them, counted and timed (wall and CPU ms, which the closing's
+    timings leave out)."""
+
+    def __init__(self, check: PlanCheck | None, limit: int,
+                 plan_of: Callable[[_Attempt], GraspPlan]) -> None:
+        self.check, self.limit, self.plan_of = check, limit, plan_of
+        self.count, self.ms, self.cpu_ms = 0, 0.0, 0.0
+
+    @property
+    def spent(self) -> bool:
+        return self.check is not None and self.count >= self.limit
+
+    def __call__(self, attempt: _Attempt) -> str:
+        if self.spent:
+            return f"not checked: {self.limit} plans were checked already"
+        started, cpu = time.perf_counter(), time.process_time()
+        verdict = self.check(self.plan_of(attempt))
+        self.count += 1
+        self.ms += 1000 * (time.perf_counter() - started)
+        self.cpu_ms += 1000 * (time.process_time() - cpu)
+        return verdict
+
+
 class Synthesizer:
     """The database, the closing models and the hand, loaded once; a field per object."""
 
@@ -420,17 +445,8 @@ class Synthesizer:
         world_obj = _object_matrix(object_pose)
         if max_checks < 1:
             raise GraspSynthesisError(f"max_checks must be at least 1, not {max_checks}")
-        checked = {"count": 0, "ms": 0.0, "cpu_ms": 0.0}  # not part of the closing's timings
-
-        def accept(attempt: _Attempt) -> str:
-            if checked["count"] >= max_checks:
-                return f"not checked: {max_checks} plans were checked already"
-            started, cpu_started = time.perf_counter(), time.process_time()
-            verdict = check(self.assemble(obj, attempt.grip, attempt, world_obj, target))
-            checked["count"] += 1
-            checked["ms"] += 1000 * (time.perf_counter() - started)
-            checked["cpu_ms"] += 1000 * (time.process_time() - cpu_started)
-            return verdict
+        checked = _Checks(check, max_checks,
+                          lambda a: self.assemble(obj, a.grip, a, world_obj, target))
 
         if grip != "auto" and grip not in GRIPS:
             raise GraspSynthesisError(f"unknown grip mode {grip!r}; known: auto, {', '.join(GRIPS)}")
@@ -447,38 +463,39 @@ class Synthesizer:
         ranked = self.rank_grips(obj) if grip == "auto" else [grip]
         started, cpu = time.perf_counter(), time.process_time()
         # auto: one swarm over the best-matching grips; only if none passes (the fallback),
-        # a swarm of its own for each other grip in turn
+        # a swarm of its own for each other grip in turn; with a check, a requested grip gets
+        # more swarms while the check turns its grasps down
         failures = []
         swarms = [(tuple(ranked[:AUTO_GRIPS]), seed), *(((g,), seed) for g in ranked[AUTO_GRIPS:])]
-        if check is not None and grip != "auto":  # more candidates of the grip for the check
+        if check is not None and grip != "auto":
             swarms += [((grip,), seed + CHECK_SEED_STEP * k) for k in range(1, CHECK_SWARMS)]
         for grips, swarm_seed in swarms:
-            if check is not None and checked["count"] >= max_checks:
+            if checked.spent:
                 break
             attempt = self.close(obj, grips, weights, swarm_seed, refine=refine,
                                  candidates=AUTO_CANDIDATES if grip == "auto" else CANDIDATES,
                                  retry_screened=grip != "auto", clearest=grip == "auto",
-                                 accept=accept if check is not None else None)
+                                 accept=checked if check is not None else None)
             if not attempt.reason:
                 break
             failures.append(attempt)
-        closing_ms = 1000 * (time.perf_counter() - started) - checked["ms"]
-        closing_cpu_ms = 1000 * (time.process_time() - cpu) - checked["cpu_ms"]
+        closing_ms = 1000 * (time.perf_counter() - started) - checked.ms
+        closing_cpu_ms = 1000 * (time.process_time() - cpu) - checked.cpu_ms
         if attempt.reason:
             detail = "; ".join(f"{a.grip}: {a.reason}" for a in failures)
             heavy = all(a.penetration_mm <= MAX_PENETRATION_MM and a.contact_mm <= MAX_CONTACT_MM
                         for a in failures)
-            lead = (f"none of the {checked['count']} acceptable grasps passed the plan check"
-                    if checked["count"] else
+            lead = (f"none of the {checked.count} acceptable grasps passed the plan check"
+                    if checked.count else
                     f"no grasp can hold {obj.mass:g} kg at friction {obj.friction:g} (LP of "
                     "Eq. III.10-16 infeasible: too heavy or too slippery)" if heavy
                     else "no collision-free grasp in contact was found")
             raise GraspSynthesisError(f"{lead}; best candidates: {detail}")
         timings = {"closing": closing_ms, "closing_cpu": closing_cpu_ms, "sdf": sdf_ms}
         if check is not None:
-            timings["check"] = checked["ms"]
+            timings["check"] = checked.ms
         plan = self.assemble(obj, attempt.grip, attempt, world_obj, target, timings)
-        return dataclasses.replace(plan, checks=checked["count"]) if check is not None else plan
+        return dataclasses.replace(plan, checks=checked.count)
 
     def assemble(self, obj: GraspObject, grip: str, attempt: _Attempt,
                  world_obj: np.ndarray | None = None, target=None,
