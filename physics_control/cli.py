@@ -7,9 +7,7 @@ seeds): the lift test of each (object, grip, seed), one row each; a request the 
 refuses is listed with its reason and not counted among the lifts. ``--jobs N`` runs them in N
 processes. Plans come from grasp synthesis (``--plan synthesized``, the default: its candidate
 grasps checked by a simulated pick-up, ``--check pickup``, unless ``--check none``) or the
-scripted power grasp fixture (``--plan fixture``, a test tool that needs no synthesis). ``--fallback N``:
-when a synthesized plan's lift fails, the lifts of up to N plans of the synthesizer's next-ranked
-grips are simulated too, until one holds (reported beside the first choice, never instead of it).
+scripted power grasp fixture (``--plan fixture``, a test tool that needs no synthesis).
 """
 
 from __future__ import annotations
@@ -70,9 +68,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                              "plan's grasp pose)")
     parser.add_argument("--tests", default="lift,hold6,balls,pulses,mass,friction",
                         help=f"comma-separated, of {','.join(TESTS)}")
-    parser.add_argument("--fallback", type=int, default=0, metavar="N",
-                        help="after a failed lift, try up to N plans of the synthesizer's "
-                             "next-ranked grips (default 0: the first choice only)")
     parser.add_argument("--json", type=Path, metavar="OUT.json", help="write the report here")
     parser.add_argument("--markdown", type=Path, metavar="OUT.md",
                         help="tables in Markdown (default: next to --json)")
@@ -138,8 +133,6 @@ def run_request(request: tuple[str, str, int], args: argparse.Namespace, tests: 
                           progress=(lambda label: print(f"  {label}", file=sys.stderr))
                           if single else None)
         report["plan_checks"] = plan.checks
-        if args.fallback and args.plan == "synthesized" and not report.get("lift_success"):
-            report["fallback"] = _fallback(plan, args, seed)
     except ValueError as error:  # no plan, bad spec, zero mass, ...
         report = {"object": spec, "grip": grip, "controller": args.controller,
                   "error": str(error)}
@@ -189,31 +182,6 @@ def main(args: argparse.Namespace) -> int:
     return 1 if any("error" in r for r in reports) and single else 0
 
 
-def _fallback(plan, args: argparse.Namespace, seed: int = 0) -> list[dict]:
-    """The lifts of up to ``args.fallback`` plans of the grips the synthesizer ranks after the
-    failed plan's, in its order, until one holds (grips without a plan are listed, not counted)."""
-    from grasp_synthesis.synthesis import default_synthesizer, synthesize
-
-    from .evaluation import evaluate
-
-    tried: list[dict] = []
-    ranked = [g for g in default_synthesizer().rank_grips(plan.object) if g != plan.grip]
-    for grip in ranked:
-        if sum("lift" in t for t in tried) >= args.fallback:
-            break
-        try:
-            alternative = synthesize(plan.object, grip=grip, seed=seed)
-        except ValueError as error:
-            tried.append({"grip": grip, "error": str(error)})
-            continue
-        report = evaluate(alternative, args.controller, ("lift",),
-                          table=_gains(args.object_gains), **_qp_options(args))
-        tried.append({"grip": grip, "lift": report["tests"]["lift"]})
-        if report["lift_success"]:
-            break
-    return tried
-
-
 def _gains(object_gains: list[float] | None) -> dict[str, tuple[float, float]]:
     from .controller import CONTROL_GAINS
 
@@ -243,14 +211,7 @@ def _set_summary(reports: list[dict], controller: str) -> dict:
     """The set's figures: a refused request (no plan, bad input) is not a lift; the rate is
     held / lifted. Broken down by grip and by seed when there are several, and by object and
     grip when there are several grips."""
-    counts = _counts(reports)
-    rescued = sum(any(t.get("lift", {}).get("success") for t in r.get("fallback", ()))
-                  for r in reports if "lift_success" in r)
-    n = counts["attempted"]
-    summary = {"controller": controller, "objects": reports, **counts,
-               "lift_success_with_fallback": counts["lift_success"] + rescued,
-               "lift_success_rate_with_fallback":
-                   (counts["lift_success"] + rescued) / n if n else None}
+    summary = {"controller": controller, "objects": reports, **_counts(reports)}
     for key, name in (("grip", "by_grip"), ("seed", "by_seed")):
         values = list(dict.fromkeys(r.get(key) for r in reports))
         if len(values) > 1:

@@ -44,20 +44,6 @@ def markdown_report(report: dict) -> str:
     return "\n".join(lines)
 
 
-def _fallback_note(tried: list[dict]) -> str:
-    """The fallback plans' outcomes, e.g. ``fallback: spherical False (18.8 deg), tripod True``."""
-    cells = []
-    for t in tried:
-        if "error" in t:
-            cells.append(f"{t['grip']} no plan")
-            continue
-        run = t["lift"]
-        detail = run.get("reason") or (f"{1000 * run['max_position_error_m']:.1f} mm / "
-                                       f"{run['max_angle_error_deg']:.1f} deg")
-        cells.append(f"{t['grip']} {run['success']} ({detail})")
-    return "fallback: " + ", ".join(cells) if cells else ""
-
-
 def _breakdown(name: str, counts: dict[str, dict]) -> list[str]:
     """A table of held / lifted (and refused) per grip or per seed."""
     lines = ["", f"| {name} | held / lifted | no plan |", "|---|---|---|"]
@@ -78,13 +64,11 @@ def _matrix(counts: dict[str, dict[str, dict]]) -> list[str]:
 
 
 def markdown_set(summary: dict) -> str:
-    """A set of requests: one row per (object, grip, seed): the lift test of its first-choice
-    plan (the fallback plans' lifts in the note); a refused request with its reason. Tables
-    per grip and per seed when there are several, and objects x grips when several grips."""
+    """A set of requests: one row per (object, grip, seed): the lift test of its plan; a
+    refused request with its reason. Tables per grip and per seed when there are several, and
+    objects x grips when several grips."""
     title = (f"## Lift and hold, controller {summary['controller']}: "
-             f"{summary['lift_success']} / {summary['attempted']} held (first choice)")
-    if any("fallback" in r for r in summary["objects"]):
-        title += f", {summary['lift_success_with_fallback']} / {summary['attempted']} with fallback"
+             f"{summary['lift_success']} / {summary['attempted']} held")
     if summary.get("no_plan"):
         title += f"; {summary['no_plan']} of {summary['requests']} requests without a plan"
     lines = [title, "",
@@ -98,14 +82,12 @@ def markdown_set(summary: dict) -> str:
             lines.append(f"{head} | no plan | - | - | - | - | {r['error']} |")
             continue
         run = r["tests"]["lift"]
-        note = _fallback_note(r.get("fallback", []))
         if "reason" in run:
-            lines.append(f"{head} | False | - | - | - | - | "
-                         f"{'; '.join(filter(None, (run['reason'], note)))} |")
+            lines.append(f"{head} | False | - | - | - | - | {run['reason']} |")
             continue
         lines.append(f"{head} | {run['success']} | {100 * run['rise_m']:.1f} | "
                      f"{1000 * run['max_position_error_m']:.1f} | {run['max_angle_error_deg']:.1f} | "
-                     f"{_cell(run.get('lp_min_friction'))} | {note} |")
+                     f"{_cell(run.get('lp_min_friction'))} | |")
     for key, name in (("by_grip", "grip"), ("by_seed", "seed")):
         if key in summary:
             lines += _breakdown(name, summary[key])

@@ -62,51 +62,6 @@ def test_bench_control_reports_every_stage(tmp_path) -> None:
     assert done.returncode in (0, 1)  # 1: a speed target missed on this machine, not an error
 
 
-def test_fallback_tries_the_next_ranked_grips_and_reports_both_figures(monkeypatch) -> None:
-    import argparse
-    from types import SimpleNamespace
-
-    import grasp_synthesis.synthesis as synthesis
-    import physics_control.evaluation as evaluation
-    from physics_control import cli
-    from physics_control.report import markdown_set
-
-    ranked = ["pinch", "tripod", "hook", "disk", "power"]
-    monkeypatch.setattr(synthesis, "default_synthesizer",
-                        lambda: SimpleNamespace(rank_grips=lambda obj: ranked))
-
-    def synthesize(obj, grip, seed=0):
-        if grip == "tripod":
-            raise ValueError("no collision-free grasp")
-        return SimpleNamespace(object=obj, grip=grip)
-
-    def evaluate(plan, mode, tests, **kwargs):
-        held = plan.grip == "disk"
-        lift = {"success": held, "rise_m": 0.1, "max_position_error_m": 0.004,
-                "max_angle_error_deg": 3.0 if held else 30.0}
-        return {"lift_success": held, "tests": {"lift": lift}}
-
-    monkeypatch.setattr(synthesis, "synthesize", synthesize)
-    monkeypatch.setattr(evaluation, "evaluate", evaluate)
-    args = argparse.Namespace(fallback=3, controller="full", object_gains=None, grip_floor=None,
-                              friction_margin=None, press=None, grip_total=None)
-    failed = SimpleNamespace(object="cube", grip="pinch")
-    tried = cli._fallback(failed, args)
-    assert [t["grip"] for t in tried] == ["tripod", "hook", "disk"]  # stops at the first hold
-    assert "error" in tried[0] and tried[2]["lift"]["success"]
-    args.fallback = 1
-    assert [t["grip"] for t in cli._fallback(failed, args)] == ["tripod", "hook"]
-    first = {"object": "cube", "grip": "pinch", "lift_success": False, "fallback": tried,
-             "tests": {"lift": evaluate(failed, "full", ("lift",))["tests"]["lift"]}}
-    other = {"object": "ball", "grip": "disk", "lift_success": True,
-             "tests": {"lift": evaluate(SimpleNamespace(grip="disk"), "full", ())["tests"]["lift"]}}
-    summary = cli._set_summary([first, other], "full")
-    assert summary["lift_success"] == 1 and summary["lift_success_with_fallback"] == 2
-    text = markdown_set(summary)
-    assert "1 / 2 held (first choice), 2 / 2 with fallback" in text
-    assert "tripod no plan" in text and "disk True" in text
-
-
 def _request_args(**kw):
     import argparse
 
@@ -148,7 +103,7 @@ def test_a_refused_request_is_listed_but_not_counted_among_the_lifts() -> None:
     assert summary["held_of_requests"] == pytest.approx(1 / 3)
     assert summary["by_seed"]["0"]["lift_success"] == 1
     text = markdown_set(summary)
-    assert "1 / 2 held (first choice); 1 of 3 requests without a plan" in text
+    assert "1 / 2 held; 1 of 3 requests without a plan" in text
     assert "| cube | disk | 0 | - | no plan |" in text and "| disk | 0 / 1 | 1 |" in text
     assert "| object | hook | disk |" in text and "| cube | 1 / 1 | 0 / 1 (1 no plan) |" in text
 
