@@ -21,7 +21,7 @@ import threading
 import time
 
 import handgrasp.runtime as rt
-from physics_control.options import PLAN_CHECKS
+from physics_control.options import plan_check
 
 from .messages import (OBJECT_TOPIC, OUTPUT_TYPES, RESULT_TOPIC, TRAJECTORY_TOPIC, WORLD_FRAME,
                        plan_messages, request_fields, result)
@@ -40,14 +40,10 @@ class GraspSynthesizerNode(rt.Node):
         check = p("check", "none", rt.describe(
             "'pickup': answer with the first candidate grasp that picks the object up in a "
             "pybullet simulation (about a second each); 'none': kinematic synthesis only")).value
-        if check not in PLAN_CHECKS:
-            raise rt.NodeConfigurationError(
-                f"parameter check must be one of {', '.join(PLAN_CHECKS)}, not {check!r}")
-        self.check = None
-        if check == "pickup":
-            from physics_control.pickup import pickup_check
-
-            self.check = pickup_check
+        try:
+            self.check = plan_check(check)
+        except ValueError as exc:
+            raise rt.NodeConfigurationError(f"parameter {exc}") from None
         # the start-up request, as a message, so that it is read as the topic's are
         startup = GraspRequest()
         startup.object_spec = p("object", "", rt.describe(

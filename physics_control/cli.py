@@ -82,6 +82,8 @@ def make_plan(spec: str, grip: str, source: str, mass: float | None, friction: f
     pick-up with ``check="pickup"``): ValueError (with the reason) when there is none."""
     from grasp_synthesis.objects import parse_object_spec
 
+    from .options import plan_check
+
     obj = parse_object_spec(spec, mass=mass, friction=friction)
     if source == "fixture":
         from .fixture import power_grasp_plan
@@ -93,11 +95,7 @@ def make_plan(spec: str, grip: str, source: str, mass: float | None, friction: f
         from grasp_synthesis.synthesis import synthesize
     except ImportError as error:
         raise ValueError(f"grasp synthesis is not available ({error}); use --plan fixture") from None
-    if check == "pickup":
-        from .pickup import pickup_check
-
-        return synthesize(obj, grip=grip, seed=seed, check=pickup_check)
-    return synthesize(obj, grip=grip, seed=seed)
+    return synthesize(obj, grip=grip, seed=seed, check=plan_check(check))
 
 
 def requests(args: argparse.Namespace) -> list[tuple[str, str, int]]:
