@@ -7,7 +7,8 @@ quarter of the grasps it accepts do not hold there (the object turns while the g
 the contacts slide off as it rises; physics_control/README.md). The check runs the plan's
 reaching and closing with the full controller, lifts the object's reference by 3 cm in 0.3 s and
 holds it 0.3 s: shorter than the evaluation's lift (10 cm in 1 s, a 2 s hold), with the same
-tolerances. About a second of wall time per plan here (0.5-2 s measured).
+tolerances. About a second of wall time per plan here (206 checks with two running at once:
+median 1.1 s, 90th percentile 2.6 s, at most 7.6 s; 0.5 s alone in the grasp graph).
 """
 
 from __future__ import annotations
