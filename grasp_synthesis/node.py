@@ -98,11 +98,12 @@ class GraspSynthesizerNode(rt.Node):
         messages = plan_messages(plan, time.time_ns(), self.frame_id)
         for topic in (TRAJECTORY_TOPIC, OBJECT_TOPIC, RESULT_TOPIC):  # the result last
             self.pubs[topic].publish(messages[topic])
+        checked = (f" + {plan.checks} simulated pick-ups {plan.timings_ms['check']:.0f} ms"
+                   if plan.checks else "")
         self.get_logger().info(
             f"{plan.grip} grasp of {obj.spec}: closing {plan.timings_ms['closing']:.0f} ms"
-            + (f" + {plan.checks} simulated pick-ups {plan.timings_ms['check']:.0f} ms"
-               if plan.checks else "") + ", "
-            f"penetration {plan.max_penetration_mm:.2f} mm, LP feasible {plan.lp_feasible}")
+            f"{checked}, penetration {plan.max_penetration_mm:.2f} mm, "
+            f"LP feasible {plan.lp_feasible}")
 
 
 def main(args: list[str] | None = None) -> int:

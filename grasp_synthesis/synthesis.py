@@ -283,17 +283,15 @@ class Synthesizer:
         ``accept(attempt)`` is a further test of an acceptable grasp ("" to take it, else why
         not), such as a simulated pick-up (:meth:`synthesize`)."""
         failures: list[_Attempt] = []
-        rejected: list[_Attempt] = []
+        rejected = None
         for attempt in self._preferred(obj, self.attempts(obj, grips, weights, seed, yaw0, refine,
                                                           candidates, retry_screened),
                                        clearest, failures):
             verdict = accept(attempt) if accept is not None else ""
             if not verdict:
                 return attempt
-            rejected.append(dataclasses.replace(attempt, reason=verdict))
-        if rejected:
-            return rejected[0]
-        return min(failures, key=_miss)
+            rejected = rejected or dataclasses.replace(attempt, reason=verdict)
+        return rejected or min(failures, key=_miss)
 
     def _preferred(self, obj: GraspObject, attempts: Iterator[_Attempt], clearest: bool,
                    failures: list[_Attempt]) -> Iterator[_Attempt]:

@@ -1,8 +1,9 @@
 # The grasping graph (`handgrasp launch grasp object:=SPEC`, `ros2 launch handgrasp
 # grasp.launch.py object:=SPEC`): the synthesizer plans a grasp of the object at start-up (and
-# any later request on /grasp/request), checking its candidates by a simulated pick-up, the controller simulates it in pybullet with the
-# contact-force controller and ends the graph when the lift and hold are done (exit code 1 if
-# the object was not held), and the recorder keeps plan and simulation in a bag.
+# any later request on /grasp/request), checking its candidates by a simulated pick-up; the
+# controller simulates the plan in pybullet with the contact-force controller and ends the
+# graph when the lift and hold are done (exit code 1 if the object was not held), and the
+# recorder keeps plan and simulation in a bag.
 # Format: launch_scripts/README.md.
 name: grasp
 arguments:
