@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: demo test test-all venv system-deps clean
+.PHONY: demo test test-all test-variants venv system-deps clean
 
 venv: $(STAMP)
 
@@ -36,10 +36,19 @@ demo: $(STAMP)
 # The suite runs in a private network namespace with only `lo` up, so no DDS traffic can leave
 # the machine; heavy cases are marked `heavy` and run with `make test-all`.
 test: $(STAMP) system-deps
-	unshare -n bash -c 'ip link set lo up && $(PY) -m pytest -m "not heavy" $(PYTEST_ARGS)'
+	unshare -n bash -c 'ip link set lo up && $(PY) -m pytest -p no:randomly -m "not heavy" $(PYTEST_ARGS)'
 
 test-all: $(STAMP) system-deps
-	unshare -n bash -c 'ip link set lo up && $(PY) -m pytest $(PYTEST_ARGS)'
+	unshare -n bash -c 'ip link set lo up && $(PY) -m pytest -p no:randomly $(PYTEST_ARGS)'
+
+# Portability without a second machine (not part of `make test`): the suite once per change of
+# the floating-point paths (generic numba, numpy without AVX2 / AVX-512, OpenBLAS Sandybridge)
+# and once in random order alone, each in a random test order; `RANDOM_SEED=N` repeats an
+# order, `VARIANTS="numba numpy"` runs a subset (see test/variants.sh).
+RANDOM_SEED ?= $(shell date +%s)
+VARIANTS ?= order numba numpy openblas
+test-variants: $(STAMP) system-deps
+	bash test/variants.sh $(PY) $(RANDOM_SEED) $(VARIANTS)
 
 clean:
 	rm -rf $(VENV) build *.egg-info

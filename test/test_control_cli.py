@@ -59,7 +59,13 @@ def test_bench_control_reports_every_stage(tmp_path) -> None:
     assert set(figures["stage_ms_cpu"]) == {"state", "dynamics", "pd", "contacts", "qp",
                                             "jacobian", "step"}
     assert figures["qp_ms"] > 0 and figures["baseline_pybullet"]["step_ms_cpu"] > 0
-    assert done.returncode in (0, 1)  # 1: a speed target missed on this machine, not an error
+    # the exit status is the verdict on the targets (missed on a slow machine: 1, not an error)
+    targets = figures["targets"]
+    met = (figures["qp_ms"] <= targets["qp_ms"]
+           and figures["realtime_factor_cpu"] >= targets["realtime_factor"])
+    assert done.returncode == (0 if met else 1), done.stderr
+    assert ("FAIL" in done.stdout) == (not met) and ("PASS" in done.stdout) == (
+        figures["qp_ms"] <= targets["qp_ms"] or figures["realtime_factor_cpu"] >= targets["realtime_factor"])
 
 
 def _request_args(**kw):

@@ -17,15 +17,17 @@ from grasp_synthesis.plan import FPS
 from grasp_synthesis.sdf import SignedDistanceField, exact_signed_distance
 
 
-@pytest.fixture(scope="module")
-def tripod_sequence():
+@pytest.fixture(scope="module", params=[1, 2, 3], ids=lambda seed: f"variation{seed}")
+def tripod_sequence(request):
+    """A generated tripod sequence of the 60 mm cube for several sampled variations: each
+    test asserts what holds for every grasp the generator finds (it found one for each of
+    variations 1-8)."""
     obj = database_object("cube:0.06")
     field = SignedDistanceField.from_mesh(obj.mesh)
-    grasp = find_grasp(obj, field, hand_geometry(), GRIPS["tripod"],
-                       Variation.sample(np.random.default_rng([1, 0])))
+    variation = Variation.sample(np.random.default_rng([request.param, 0]))
+    grasp = find_grasp(obj, field, hand_geometry(), GRIPS["tripod"], variation)
     assert grasp is not None
-    return obj, field, grasp, sequence(obj, GRIPS["tripod"],
-                                       Variation.sample(np.random.default_rng([1, 0])), *grasp)
+    return obj, field, grasp, sequence(obj, GRIPS["tripod"], variation, *grasp)
 
 
 def test_a_generated_grasp_touches_without_penetrating_and_holds(tripod_sequence) -> None:
