@@ -342,22 +342,24 @@ def test_ik_clears_a_deep_hook_without_a_free_thumb_stalling_it() -> None:
 
 def test_ik_pulls_each_contact_link_onto_the_object_not_the_table() -> None:
     """Power particles on the duck, some with the palm well off the duck but lower over the
-    table than off it: at least 11 of 16 end clear with every link on the duck. An IK that
-    took the nearer of object and table for a link's contact pulled such palms down to the
-    table (4 of these 16 were then grasped, 14 are now)."""
+    table than off it: at least 9 of 24 end clear with every link on the duck. An IK that
+    took the nearer of object and table for a link's contact pulled such links down to the
+    table (5 of these 24 were then grasped). Which particles a swarm ends on differs between
+    processors, and so does this count: 16 with this machine's kernels, 12 with OpenBLAS's
+    Sandybridge kernels."""
     synth = default_synthesizer()
     obj = parse_object_spec("urdf:duck_vhacd.urdf")
     field, _ = synth.field(obj)
     groups = synth.contact_groups("power")
     palm = groups[GRIPS["power"].contact_bones.index("palm")]
-    starts = [_best_particle_pose(synth, obj, "power", s) for s in IK_SEEDS]
+    starts = [_best_particle_pose(synth, obj, "power", s) for s in range(24)]
     off_over_table = [exact_signed_distance(obj.mesh, synth.hand.vertices(q)[palm]).min()
                       - synth.hand.vertices(q)[palm, 2].min() for q in starts]
     assert max(off_over_table) > 0.0  # the situation the rule is about occurs among them
     grasped = [_grasped(obj, synth.hand, refine_grasp(
         synth.hand, q, groups, field, exact=lambda p: exact_signed_distance(obj.mesh, p)), groups)
         for q in starts]
-    assert sum(grasped) >= 11, grasped
+    assert sum(grasped) >= 9, grasped
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
