@@ -5,7 +5,6 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -33,9 +32,9 @@ def test_synthetic_camera_publishes_depth_info_and_matching_ground_truth(probe: 
     truth = probe.subscribe("/hand/ground_truth/joint_states", "sensor_msgs/msg/JointState")
     info = probe.subscribe("/camera/depth/camera_info", "sensor_msgs/msg/CameraInfo",
                            qos=rt.SENSOR_QOS)
-    rate = _delivered_rate(probe, images, "sequence:=finger_sweep", "subject_seed:=4", "fps:=60.0")
-    print(f"depth_source delivered {rate:.1f} frames/s at fps:=60")
-    assert rate >= 45.0  # the 60 fps capacity itself is measured by `handgrasp bench render`
+    rate = _published_rate(probe, images, "sequence:=finger_sweep", "subject_seed:=4", "fps:=60.0")
+    print(f"depth_source published {rate:.1f} frames/s at fps:=60")
+    assert rate <= 1.1 * 60.0  # paced; the 60 fps capacity is `handgrasp bench render`'s target
     msg = images.messages[-1]
     depth = depth_mm_from_image(msg)
     assert (msg.encoding, msg.width, msg.height) == ("16UC1", 320, 240)
@@ -49,22 +48,30 @@ def test_synthetic_camera_publishes_depth_info_and_matching_ground_truth(probe: 
 
 def test_rate_slows_the_take_down(probe: TopicProbe) -> None:
     images = probe.subscribe("/camera/depth/image_raw", "sensor_msgs/msg/Image", qos=rt.SENSOR_QOS)
-    rate = _delivered_rate(probe, images, "fps:=60.0", "rate:=0.25")
-    assert 10.0 <= rate <= 16.5, rate  # 60 x 0.25 = 15 frames/s
+    rate = _published_rate(probe, images, "fps:=60.0", "rate:=0.25")
+    assert rate <= 1.1 * 15.0, rate  # paced at 60 x 0.25 = 15 frames/s
 
 
-def _delivered_rate(probe: TopicProbe, images, *args: str) -> float:
-    """Frames per second the camera started with ``args`` delivers over 3 s."""
+def _published_rate(probe: TopicProbe, images, *args: str) -> float:
+    """Frames per second the camera started with ``args`` publishes, from the stamps of the
+    frames delivered over 3 s.
+
+    Its timer never fires early nor catches up in bursts, so on any machine this is at most
+    fps x rate, up to the jitter of the render time between the first and the last frame (the
+    10 % margin allows 0.2 s of it); a slower machine publishes fewer frames: no lower bound.
+    """
     proc = _source(*args)
     try:
         probe.wait_for_publishers("/camera/depth/image_raw", timeout=20)
         probe.wait_for_messages("/camera/depth/image_raw", 10, timeout=20)
-        start, n0 = time.monotonic(), len(images)
+        n0 = len(images)
         probe.spin_for(3.0)
-        return (len(images) - n0) / (time.monotonic() - start)
+        stamps = sorted(ns_from_stamp(m.header.stamp) for m in images.messages[n0:])
     finally:
         proc.send_signal(signal.SIGINT)
         assert proc.wait(15) == 0
+    assert len(stamps) >= 3, stamps
+    return (len(stamps) - 1) / ((stamps[-1] - stamps[0]) * 1e-9)
 
 
 def test_a_take_without_loop_ends_the_node_cleanly(probe: TopicProbe) -> None:

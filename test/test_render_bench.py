@@ -1,6 +1,8 @@
-"""The render benchmark function (the `handgrasp bench render` CLI is wired elsewhere)."""
+"""The render benchmark function (the `handgrasp bench render` CLI is wired elsewhere): it runs
+and reports its figures; their targets are in the CLI's PASS/FAIL lines, not here."""
 
 import io
+import math
 
 import pytest
 
@@ -16,13 +18,13 @@ def test_benchmark_reports_render_and_baseline_timings():
     assert result["skin_and_render_ms"] is None
     assert result["vertices"] > 3500 and result["faces"] > 7000 and result["pixels"] > 100
     for key in ("render_ms", "baseline_ms"):
-        assert 0 < result[key]["median"] <= result[key]["p90"]
-    assert result["speedup"] > 1
+        assert 0 < result[key]["median"] <= result[key]["p90"] < math.inf
+    assert result["speedup"] == result["baseline_ms"]["median"] / result["render_ms"]["median"]
     out = io.StringIO()
     print_table(result, file=out)
     table = out.getvalue()
     assert "render (numba z-buffer)" in table and "trimesh ray casting" in table
-    assert "speed-up over the baseline" in table
+    assert f"speed-up over the baseline: {result['speedup']:.0f}x" in table
 
 
 def test_benchmark_rejects_no_repeats():
@@ -34,7 +36,7 @@ def test_benchmark_times_skinning_of_the_hand_model():
     result = run_render_benchmark(repeats=3, camera=SMALL)
     assert result["workload"].startswith("hand_tracking.model mesh")
     for key in ("skin_ms", "skin_and_render_ms"):
-        assert 0 < result[key]["median"] <= result[key]["p90"]
+        assert 0 < result[key]["median"] <= result[key]["p90"] < math.inf
     out = io.StringIO()
     print_table(result, file=out)
     assert "linear blend skinning" in out.getvalue()

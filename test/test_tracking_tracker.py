@@ -15,9 +15,25 @@ from hand_tracking.tracking.segmentation import segment_hand
 from hand_tracking.tracking.tracker import BAD_FRAME, NO_HAND, HandTracker, TrackerConfig
 
 
+#: the subjects (children and adults, by seed) whose tracking outcomes are asserted: each
+#: subject is one draw of the tracker's search, so a rule about the outcome holds for each
+SUBJECTS = (101, 102, 103, 104, 105, 106)
+
+
 @pytest.fixture(scope="module")
 def take() -> SyntheticDepthCamera:
     return SyntheticDepthCamera("finger_sweep", subject_seed=103)
+
+
+@pytest.fixture(scope="module")
+def subjects() -> list[SyntheticDepthCamera]:
+    return [SyntheticDepthCamera("finger_sweep", subject_seed=seed) for seed in SUBJECTS]
+
+
+def _keypoint_error_mm(take: SyntheticDepthCamera, pose: np.ndarray, index: int) -> float:
+    """Mean distance (mm) of the pose's 21 keypoints from frame ``index``'s true ones."""
+    truth = take.hand.joint_positions(take.frame(index).pose)
+    return float(np.linalg.norm(take.hand.joint_positions(pose) - truth, axis=1).mean() * 1e3)
 
 
 @pytest.fixture
@@ -26,9 +42,13 @@ def tracker(take):
         yield t
 
 
-def test_follows_finger_sweep():
-    figures, errors = evaluate(synthetic_take("finger_sweep", 103, 1.0), "icp", frames=60,
-                               progress=False)
+@pytest.mark.parametrize("subject_seed", SUBJECTS[:4])
+def test_follows_finger_sweep(subject_seed):
+    """Each of four subjects (a 60-frame take costs ~1 s) is followed through the take: they
+    measured 1.3-1.5 mm, every frame tracked and within 20 mm; the bars allow a few lost
+    frames."""
+    figures, errors = evaluate(synthetic_take("finger_sweep", subject_seed, 1.0), "icp",
+                               frames=60, progress=False)
     assert figures["mean_joint_error_mm"] < 6.0
     assert figures["success_rate_20mm"] > 0.9
     assert figures["tracked_fraction"] > 0.9
@@ -47,13 +67,18 @@ def test_init_from_the_cloud(take):
     assert np.all(poses[0][6:] == 0.0)  # fingers at rest
 
 
-def test_tracks_from_the_cloud_alone(take, tracker):
-    results = [tracker.track(take.frame(i).depth_mm) for i in range(3)]
-    truth = take.hand.joint_positions(take.frame(2).pose)
-    assert results[-1].tracked
-    assert np.linalg.norm(take.hand.joint_positions(results[-1].pose) - truth, axis=1).mean() < 0.015
-    assert set(results[-1].timings_ms) >= {"preprocess", "render", "correspondences_jacobian",
-                                           "solve", "total"}
+def test_tracks_from_the_cloud_alone(subjects):
+    """Without a given pose every subject is tracked from its first frame on and comes nearer
+    the truth frame by frame (the subjects measured 9-14 mm at the first frame, 5-9 mm at the
+    third; the bar is 15 mm)."""
+    for take in subjects:
+        with HandTracker(take.hand, take.camera, take.model.faces) as tracker:
+            results = [tracker.track(take.frame(i).depth_mm) for i in range(3)]
+        errors = [_keypoint_error_mm(take, r.pose, i) for i, r in enumerate(results)]
+        assert all(r.tracked for r in results), take.subject_seed
+        assert errors[-1] < errors[0] and errors[-1] < 15.0, (take.subject_seed, errors)
+        assert set(results[-1].timings_ms) >= {"preprocess", "render", "correspondences_jacobian",
+                                               "solve", "total"}
 
 
 def test_no_hand_gives_no_pose(tracker):
@@ -87,11 +112,21 @@ def test_float_frame_with_nan_pixels_is_tracked(take, tracker):
     assert first.tracked and np.all(np.isfinite(first.pose))
 
 
-def test_recovers_after_losing_the_hand(take, tracker):
-    tracker.track(take.frame(0).depth_mm, extra_candidates=[take.frame(0).pose])
-    assert not tracker.track(np.zeros(take.camera.shape, np.uint16)).tracked
-    results = [tracker.track(take.frame(i).depth_mm) for i in range(1, 4)]
-    assert results[-1].tracked  # re-initialised from the cloud
+def test_recovers_after_losing_the_hand(subjects):
+    """After a lost frame the pool is the cloud's initial poses alone (the previous pose is
+    forgotten), and from them every subject is tracked again within three frames."""
+    for take in subjects:
+        with HandTracker(take.hand, take.camera, take.model.faces) as tracker:
+            tracker.track(take.frame(0).depth_mm, extra_candidates=[take.frame(0).pose])
+            assert not tracker.track(np.zeros(take.camera.shape, np.uint16)).tracked
+            observation = segment_hand(take.frame(1).depth_mm, take.camera, tracker.segmentation)
+            pool = tracker.candidate_pool(observation)
+            expected = initial_poses(observation, wrist_thickness(take.hand))
+            assert len(pool) == len(expected) == 2
+            for q, q_init in zip(pool, expected):
+                np.testing.assert_array_equal(q, q_init)
+            results = [tracker.track(take.frame(i).depth_mm) for i in range(1, 4)]
+        assert results[0].candidates == 2 and results[-1].tracked, take.subject_seed
 
 
 def test_extra_candidates_are_refined(take, tracker):
