@@ -13,9 +13,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader as RosbagsReader
 
+import handgrasp.runtime as rt
 from handgrasp.bag.reader import BagReader
 from handgrasp.bag.repair import repair
 from handgrasp.testing import TopicProbe
@@ -41,11 +43,12 @@ def _publish(duration: float, log: Path) -> subprocess.Popen:
                              "--duration", str(duration), "--log", str(log)])
 
 
-def _published(log: Path) -> dict[str, list[str]]:
-    out: dict[str, list[str]] = {t: [] for t in TOPICS}
+def _published(log: Path, field: str = "sha256") -> dict[str, list]:
+    """Per topic, in order, ``field`` of each message the publisher logged (digest or t_ns)."""
+    out: dict[str, list] = {t: [] for t in TOPICS}
     for line in log.read_text().splitlines():
         entry = json.loads(line)
-        out[entry["topic"]].append(entry["sha256"])
+        out[entry["topic"]].append(entry[field])
     return out
 
 
@@ -74,7 +77,9 @@ def recording(tmp_path_factory) -> tuple[Path, Path]:
 def test_recording_reads_back_byte_identical_with_rosbags_and_mcap(recording) -> None:
     bag, log = recording
     published = _published(log)
-    assert len(published[TOPICS[0]]) >= 290 and len(published[TOPICS[1]]) >= 990
+    # the whole 10 s run on both topics, however many messages a busy machine managed to send
+    for topic, stamps in _published(log, "t_ns").items():
+        assert stamps and (stamps[-1] - stamps[0]) / 1e9 > 9.0, topic
     with RosbagsReader(bag) as reader:
         by_rosbags = _digests((c.topic, raw) for c, _t, raw in reader.messages())
         assert {c.topic: c.msgtype for c in reader.connections} == {
@@ -87,11 +92,20 @@ def test_recording_reads_back_byte_identical_with_rosbags_and_mcap(recording) ->
     assert ours == published
 
 
+#: our reader keeps every sample of the replay, so none is lost to history depth while we spin
+DEEP_RELIABLE = rt.QoSProfile(depth=1000, reliability=rt.ReliabilityPolicy.RELIABLE)
+#: the replay's rate (a line fitted to arrival against recorded time) may be off by this much
+RATE_TOLERANCE = 0.01
+#: the median distance of an arrival from that schedule: a busy machine delays some arrivals
+#: by tens of ms, not most of them; the 2 ms target is `handgrasp bench replay`'s, on its own
+SCHEDULE_TOLERANCE_MS = 10.0
+
+
 def test_replay_reproduces_recorded_timing(recording, probe: TopicProbe) -> None:
     bag, _log = recording
     for topic in TOPICS:
         probe.subscribe(topic, "sensor_msgs/msg/Image" if "image" in topic
-                        else "sensor_msgs/msg/JointState", raw=True)
+                        else "sensor_msgs/msg/JointState", DEEP_RELIABLE, raw=True)
     player = _run("bag_player", "--ros-args", "-p", f"bag:={bag}", "-p", "delay:=1.5")
     probe.wait_for_publishers(TOPICS[0], timeout=10)
     probe.wait_for_publishers(TOPICS[1], timeout=10)
@@ -105,22 +119,35 @@ def test_replay_reproduces_recorded_timing(recording, probe: TopicProbe) -> None
         assert len(inbox) == len(log_s)
         # each arrival against the recorded schedule (offsets from the first message): jitter
         # does not accumulate here, while a wrong rate or a drifting schedule grows linearly
-        offset_ms = ((np.asarray(inbox.arrival) - inbox.arrival[0]) - (log_s - log_s[0])) * 1e3
+        arrival_s = np.asarray(inbox.arrival) - inbox.arrival[0]
+        rate, _ = np.polyfit(log_s - log_s[0], arrival_s, 1)
+        offset_ms = (arrival_s - (log_s - log_s[0])) * 1e3
         lateness = np.abs(offset_ms - np.median(offset_ms))
-        span_ratio = (inbox.arrival[-1] - inbox.arrival[0]) / (log_s[-1] - log_s[0])
         print(f"{topic}: schedule error p50 {np.median(lateness):.3f} ms, "
-              f"p90 {np.percentile(lateness, 90):.3f} ms, span ratio {span_ratio:.4f}")
-        # the 2 ms inter-message figure is measured by `handgrasp bench replay` on a quiet
-        # machine; here, sharing the machine with whatever else runs, the schedule must hold
-        assert abs(span_ratio - 1.0) < 0.01
-        assert np.median(lateness) <= 2.0
+              f"p90 {np.percentile(lateness, 90):.3f} ms, fitted rate {rate:.5f}")
+        assert abs(rate - 1.0) < RATE_TOLERANCE
+        assert np.median(lateness) < SCHEDULE_TOLERANCE_MS
+
+
+def _recorded_counts(bag: Path) -> dict[str, int]:
+    """Messages per topic that the running recorder's metadata.yaml counts as on disk."""
+    try:
+        info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        return {t["topic_metadata"]["name"]: t["message_count"]
+                for t in info["topics_with_message_count"]}
+    except (OSError, TypeError, KeyError):  # not written yet
+        return {}
 
 
 def test_sigkill_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path: Path) -> None:
     bag, log = tmp_path / "bag", tmp_path / "published.jsonl"
     rec = _recorder(bag)
     pub = _publish(6.0, log)
-    time.sleep(4.0)
+    deadline = time.monotonic() + 30  # kill once chunks of both topics are on disk
+    while not all(_recorded_counts(bag).get(t, 0) > 0 for t in TOPICS):
+        assert time.monotonic() < deadline and pub.poll() is None, "no chunk while publishing"
+        time.sleep(0.05)
+    time.sleep(2.0)  # more than the loss allowed below: a writer holding chunks longer fails
     kill_ns = time.time_ns()
     os.kill(rec.pid, signal.SIGKILL)
     rec.wait(10)
@@ -130,10 +157,10 @@ def test_sigkill_leaves_a_bag_readable_up_to_its_last_chunk(tmp_path: Path) -> N
     got = _digests((m.topic, m.data) for m in salvaged)
     for topic in TOPICS:  # a gap-free prefix of what was published
         assert got[topic] == published[topic][: len(got[topic])]
-        assert len(got[topic]) > 0
+        assert 0 < len(got[topic]) < len(published[topic])
     # at most the unfinished chunk (<= 0.5 s of data, plus scheduling slack) is lost
     assert (kill_ns - max(m.log_time_ns for m in salvaged)) / 1e9 < 1.5
     report = repair(bag)
-    assert report is not None
+    assert [f.message_count for f in report.rewritten] == [len(salvaged)]  # re-indexed
     with RosbagsReader(bag) as reader:
         assert _digests((c.topic, raw) for c, _t, raw in reader.messages()) == got

@@ -76,6 +76,7 @@ def test_mcap_reader_sees_ros2_profile_schemas_and_channels(bag, stream):
         image = schemas["sensor_msgs/msg/Image"]
         assert image.encoding == "ros2msg"
         assert image.data.decode() == registry().message_definition("sensor_msgs/msg/Image")
+        assert sorted(c.topic for c in summary.channels.values()) == sorted(TOPICS)
         for channel in summary.channels.values():
             assert channel.message_encoding == "cdr"
             assert schemas[TOPICS[channel.topic]].id == channel.schema_id
@@ -88,7 +89,7 @@ def test_mcap_reader_sees_ros2_profile_schemas_and_channels(bag, stream):
         for _s, channel, message in reader.iter_messages():
             sequences.setdefault(channel.topic, []).append(message.sequence)
             assert message.publish_time == message.log_time
-        assert all(seq == list(range(1, N // len(TOPICS) + 1)) for seq in sequences.values())
+        assert sequences == {t: list(range(1, N // len(TOPICS) + 1)) for t in TOPICS}
         (record,) = [m for m in reader.iter_metadata() if m.name == "rosbag2"]
         assert yaml.safe_load(record.metadata["serialized_metadata"])["message_count"] == N
 

@@ -7,7 +7,9 @@ kwargs passed to the real classes' constructors (as of ROS 2 Jazzy), not launch'
 
 from __future__ import annotations
 
+import os
 import runpy
+import subprocess
 import sys
 import types
 from pathlib import Path
@@ -135,7 +137,19 @@ def test_shipped_launch_files_describe_their_graph(path: Path, fake_launch):
     assert declared == [argument.name for argument in graph.arguments]
 
 
-def test_launch_is_imported_only_when_called():
-    assert "launch_ros" not in sys.modules  # importing ros_launch above did not need it
+def test_launch_is_imported_only_when_called(tmp_path, monkeypatch):
+    """Importing the module imports no launch (here importable: empty stand-ins); calling does."""
+    for name in ("launch", "launch_ros"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "__init__.py").write_text("")
+    imported = subprocess.run(
+        [sys.executable, "-c", "import sys, handgrasp.graph.ros_launch; "
+         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('launch', 'launch_ros')))"],
+        capture_output=True, text=True, timeout=60, check=True,
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(
+            filter(None, [str(tmp_path), os.environ.get("PYTHONPATH")]))})
+    assert imported.stdout.strip() == "[]"
+    for name in ("launch", "launch_ros"):  # not importable, as on a machine without ROS
+        monkeypatch.setitem(sys.modules, name, None)
     with pytest.raises(ModuleNotFoundError):
         generate_launch_description("demo")

@@ -1,8 +1,9 @@
 """The supervisor, driven with a throwaway node script (not the real runtime).
 
 Every node of these graphs runs ``fake_node.py`` through an injected command prefix; its own args
-choose what it does: ``--sleep S``, ``--exit CODE``, ``--ignore-term``, ``--tail TEXT`` (a last
-line without newline), ``--show-invocation`` (print its ROS arguments and params file).
+choose what it does: ``--sleep S``, ``--until FILE`` (wait until FILE exists), ``--exit CODE``,
+``--ignore-term``, ``--tail TEXT`` (a last line without newline), ``--show-invocation`` (print its
+ROS arguments and params file).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from handgrasp.graph.description import GraphDescription, load_graph
 from handgrasp.graph.supervisor import GraphProcess, default_log_dir
 
 FAKE_NODE = """
-import json, signal, sys, time
+import json, os, signal, sys, time
 import yaml
 
 argv = sys.argv[1:]
@@ -47,6 +48,8 @@ if "--show-invocation" in own:
 print("to stderr", file=sys.stderr, flush=True)
 print("ready", flush=True)
 time.sleep(float(option("--sleep", 0)))
+while "--until" in own and not os.path.exists(option("--until", "")):
+    time.sleep(0.01)
 sys.stdout.write(option("--tail", ""))
 sys.exit(int(option("--exit", 0)))
 """
@@ -172,11 +175,15 @@ def test_respawn_restarts_up_to_the_retry_limit(tmp_path, fake_node):
 
 
 def test_required_node_exit_stops_the_graph(tmp_path, fake_node):
+    go = tmp_path / "go"
     nodes = (
-        "  - {name: main, executable: fake, args: [--sleep, 1], required: true}\n"
+        f"  - {{name: main, executable: fake, args: [--until, '{go}'], required: true}}\n"
         "  - {name: other, executable: fake, args: [--sleep, 30]}\n"
     )
     process = start(tmp_path, fake_node, nodes)
+    wait_for_lines(process, "other", "ready")  # its SIGTERM handler is in place
+    wait_for_lines(process, "main", "ready")
+    go.touch()  # main exits
     assert process.wait(15) == 0
     assert process.returncodes == {"main": [0], "other": [0]}
     assert process.output_lines("other")[-1] == "got SIGTERM"

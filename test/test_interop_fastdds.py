@@ -29,6 +29,9 @@ IMAGE_TOPIC = "/camera/depth/image_raw"
 KEEP_ALL_RELIABLE = rt.QoSProfile(depth=1000, reliability=rt.ReliabilityPolicy.RELIABLE)
 KEEP_ALL_BEST_EFFORT = rt.QoSProfile(depth=1000, reliability=rt.ReliabilityPolicy.BEST_EFFORT)
 IMAGE_ENV = {"MSG": "image", "WIDTH": "320", "HEIGHT": "240", "BEST_EFFORT": "1"}
+#: best effort may lose a sample to a receiver the machine stalls (a full socket buffer); more
+#: than this share lost, or any sample damaged, is a fault of the exchange
+BEST_EFFORT_DELIVERED = 0.9
 
 
 class Peer:
@@ -94,7 +97,9 @@ def test_fastdds_receives_our_joint_states(ros_domain, probe, start_peer):
     peer.wait_matched(probe)
     probe.wait_for_subscribers(pub)
     joints = JointStates(27)
-    _publish_stamped(pub, [joints.make(i) for i in range(100)], rate_hz=200)
+    # reliable, but the peer's reader keeps the last 10 (ROS 2's default): at 100 Hz it may
+    # fall 100 ms behind before one is replaced unread
+    _publish_stamped(pub, [joints.make(i) for i in range(100)], rate_hz=100)
     assert pub.wait_for_acknowledgments(timeout_sec=5.0)
     stats = peer.result()
     assert stats["type"] == "sensor_msgs::msg::dds_::JointState_"
@@ -111,19 +116,23 @@ def test_fastdds_receives_our_best_effort_images(ros_domain, probe, start_peer):
     _publish_stamped(pub, [frames.make(i) for i in range(60)], rate_hz=30)
     stats = peer.result()
     assert stats["type"] == "sensor_msgs::msg::dds_::Image_"
-    assert (stats["received"], stats["bad"]) == (60, 0), peer
+    assert stats["bad"] == 0 and BEST_EFFORT_DELIVERED * 60 <= stats["received"] <= 60, peer
     assert stats["first"] == "320x240 16UC1 153600B"
 
 
-def _receive_from_peer(probe: Any, peer: Peer, topic: str) -> tuple[list[Any], int, int, int]:
-    """Spin until the peer has published all and we hold it; (messages, sent, t0, t1 wall ns)."""
-    t0 = time.time_ns()
+def _receive_from_peer(probe: Any, peer: Peer, topic: str,
+                       share: float = 1.0) -> tuple[list[Any], int, int]:
+    """Spin until the peer has published all and we hold ``share`` of it (then 0.5 s more, for
+    stragglers); (messages, sent, wall ns at the end)."""
     probe.wait_for_publishers(topic)
     probe.spin_until(lambda: peer.proc.poll() is not None, 15.0, "the peer to finish")
     sent = peer.result()["sent"]
     inbox = probe.inboxes[topic]
-    probe.spin_until(lambda: len(inbox) >= sent, 3.0, f"{sent} samples (have {len(inbox)})")
-    return inbox.messages, sent, t0, time.time_ns()
+    probe.spin_until(lambda: len(inbox) >= share * sent, 3.0,
+                     f"{share:.0%} of {sent} samples (have {len(inbox)})")
+    if len(inbox) < sent:
+        probe.spin_for(0.5)
+    return inbox.messages, sent, time.time_ns()
 
 
 def _assert_stamps(messages: list[Any], t0: int, t1: int) -> None:
@@ -134,13 +143,15 @@ def _assert_stamps(messages: list[Any], t0: int, t1: int) -> None:
 
 def test_we_receive_fastdds_joint_states(ros_domain, probe, start_peer):
     probe.subscribe(JOINT_TOPIC, "sensor_msgs/msg/JointState", KEEP_ALL_RELIABLE)
+    t0 = time.time_ns()
     peer = start_peer("pub", "100", "2")
-    messages, sent, t0, t1 = _receive_from_peer(probe, peer, JOINT_TOPIC)
+    messages, sent, t1 = _receive_from_peer(probe, peer, JOINT_TOPIC)
     assert len(messages) == sent == 200
     names = [f"joint_{k}" for k in range(16)]
     for i, msg in enumerate(messages):  # the peer's fill(): position[k] = 0.001 * i + k
         assert msg.name == names
-        np.testing.assert_array_equal(msg.position, 0.001 * i + np.arange(16.0))
+        # within an ulp or two: the peer's compiler may fuse the multiply-add (arm64 does)
+        np.testing.assert_allclose(msg.position, 0.001 * i + np.arange(16.0), rtol=0, atol=1e-12)
         np.testing.assert_array_equal(msg.velocity, np.zeros(16))
         np.testing.assert_array_equal(msg.effort, np.zeros(16))
     _assert_stamps(messages, t0, t1)
@@ -148,13 +159,16 @@ def test_we_receive_fastdds_joint_states(ros_domain, probe, start_peer):
 
 def test_we_receive_fastdds_best_effort_images(ros_domain, probe, start_peer):
     probe.subscribe(IMAGE_TOPIC, "sensor_msgs/msg/Image", KEEP_ALL_BEST_EFFORT)
+    t0 = time.time_ns()
     peer = start_peer("pub", "30", "2", **IMAGE_ENV)
-    messages, sent, t0, t1 = _receive_from_peer(probe, peer, IMAGE_TOPIC)
-    assert len(messages) == sent == 60
-    for i, msg in enumerate(messages):  # the peer's fill(): zeros but data[0] = i (mod 256)
+    messages, sent, t1 = _receive_from_peer(probe, peer, IMAGE_TOPIC, BEST_EFFORT_DELIVERED)
+    assert sent == 60 and BEST_EFFORT_DELIVERED * sent <= len(messages) <= sent
+    for msg in messages:  # the peer's fill(): zeros but data[0] = its index (mod 256)
         assert (msg.width, msg.height, msg.encoding, msg.is_bigendian, msg.step) == \
             (320, 240, "16UC1", 0, 640)
         assert msg.header.frame_id == "camera_depth_optical_frame"
         assert msg.data.dtype == np.uint8 and msg.data.size == msg.step * msg.height
-        assert msg.data[0] == i % 256 and not msg.data[1:].any()
+        assert not msg.data[1:].any()
+    indices = [int(msg.data[0]) for msg in messages]  # in order, each at most once
+    assert indices == sorted(set(indices)) and set(indices) <= set(range(sent))
     _assert_stamps(messages, t0, t1)

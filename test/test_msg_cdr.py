@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import zlib
 from typing import Callable
 
 import numpy as np
@@ -107,7 +108,7 @@ def to_rosbags(type_name: str, tree: dict):
 
 @pytest.mark.parametrize("type_name", registry().graph_types())
 def test_codec_matches_rosbags_byte_for_byte(type_name: str) -> None:
-    rng = np.random.default_rng(abs(hash(type_name)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(type_name.encode()))  # the same instances every run
     ours = codec(type_name)
     store = registry().typestore
     for _ in range(INSTANCES_PER_TYPE):

@@ -5,7 +5,6 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -20,7 +19,7 @@ def _node(*args: str) -> subprocess.Popen:
 
 
 def test_talker_reaches_a_subscriber_with_remapped_topic_and_namespace(probe: TopicProbe) -> None:
-    inbox = probe.subscribe("/demo/words", "std_msgs/msg/String")
+    probe.subscribe("/demo/words", "std_msgs/msg/String")
     proc = _node("talker", "--ros-args", "-r", "__ns:=/demo", "-r", "chatter:=words",
                  "-p", "message:=hi", "-p", "rate:=50")
     try:
@@ -28,21 +27,24 @@ def test_talker_reaches_a_subscriber_with_remapped_topic_and_namespace(probe: To
         messages = probe.wait_for_messages("/demo/words", 5, timeout=10)
         assert messages[0].data.startswith("hi: ")
         numbers = [int(m.data.split(": ")[1]) for m in messages]
-        assert numbers == sorted(numbers) and len(set(numbers)) == len(numbers)
+        assert numbers == list(range(numbers[0], numbers[0] + len(numbers)))  # reliable, ordered
         assert ("/demo/words", ["std_msgs/msg/String"]) in probe.node.get_topic_names_and_types()
         probe.spin_until(lambda: ("talker", "/demo") in probe.node.get_node_names_and_namespaces(),
                          5, "the talker on ros_discovery_info")
     finally:
         proc.send_signal(signal.SIGINT)
         assert proc.wait(10) == 0
-    assert len(inbox) >= 5
 
 
-def test_sigterm_stops_a_node_cleanly() -> None:
+def test_sigterm_stops_a_node_cleanly(probe: TopicProbe) -> None:
     proc = _node("listener")
-    time.sleep(1.5)
-    proc.send_signal(signal.SIGTERM)
-    assert proc.wait(10) == 0
+    try:  # SIGTERM once the node is up: before its runtime starts, SIGTERM's default kills it
+        probe.spin_until(lambda: ("listener", "/") in probe.node.get_node_names_and_namespaces(),
+                         15, "the listener on ros_discovery_info")
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(10) == 0, proc.stderr.read()
+    finally:
+        proc.kill()
 
 
 @pytest.mark.parametrize("args, needle", [

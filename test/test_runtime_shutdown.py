@@ -20,8 +20,9 @@ def test_a_stop_from_another_thread_ends_the_spin_and_keeps_the_entities():
     stopper = threading.Timer(0.2, dds.stop, kwargs={"context": context})
     stopper.start()
     dds.spin(node)  # returns once the other thread stopped the context
+    ended_by_the_stop = not context.ok()
     stopper.join()
-    assert not context.ok() and context.participant is not None  # not deleted under the spin
+    assert ended_by_the_stop and context.participant is not None  # not deleted under the spin
     node.destroy_node()  # announces its (empty) endpoints on the discovery writer
     dds.try_shutdown(context=context)
     assert context.participant is None
@@ -35,8 +36,9 @@ def test_request_shutdown_from_a_thread_leaves_the_teardown_to_run_node():
         stopper = threading.Timer(0.2, rt.request_shutdown, args=(3,))
         stopper.start()
         rt.spin(node)
+        ended_by_the_request = not rt.ok()
         stopper.join()
-        assert dds._default_context.participant is not None
+        assert ended_by_the_request and dds._default_context.participant is not None
         node.destroy_node()
     finally:
         rt.try_shutdown()

@@ -5,6 +5,7 @@ topics reach late subscribers. Functional, not timed (timing is ``handgrasp benc
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 import time
@@ -12,6 +13,7 @@ import time
 import pytest
 
 import handgrasp.runtime as rt
+from handgrasp.bench import udp_floor
 from handgrasp.bench.endpoints import command
 from handgrasp.bench.streams import STREAMS
 
@@ -104,15 +106,31 @@ def test_latched_topic_reaches_a_late_subscriber(ros_domain, probe):
 
 @pytest.mark.heavy  # the whole benchmark: six processes, ~10 s
 def test_transport_benchmark_writes_its_figures(ros_domain, tmp_path):
+    """It runs and reports every figure; whether they meet the targets is its own PASS/FAIL."""
     out = tmp_path / "transport.json"
     proc = subprocess.run([sys.executable, "-m", "handgrasp", "bench", "transport",
                            "--duration", "0.5", "--json", str(out)],
                           capture_output=True, text=True, timeout=120)
-    assert proc.returncode in (0, 1), proc.stderr  # 1: a target missed on a busy machine
-    assert "overall: " in proc.stdout
+    assert out.is_file(), proc.stderr
     figures = json.loads(out.read_text())
-    assert set(figures["phases"]) == {"measured", "floor", "baseline"}
+    # the exit status is the verdict it prints and writes: 1 exactly when a target was missed
+    verdict = "PASS" if figures["passed"] else "FAIL"
+    assert proc.returncode == (0 if figures["passed"] else 1), proc.stderr
+    assert f"overall: {verdict}" in proc.stdout.splitlines()
+    assert {name: sorted(p["streams"]) for name, p in figures["phases"].items()} == {
+        "measured": ["depth_320", "depth_640", "joints"], "floor": [udp_floor.NAME],
+        "baseline": ["depth_320_idl"]}
+    verdicts = []
     for phase in figures["phases"].values():
         for name, stream in phase["streams"].items():
             assert stream["sent"] > 0 and stream["received"] > 0 and stream["bad"] == 0, name
-    assert figures["codec_640x480_ms"]["handgrasp CDR serialize"]["p50_ms"] > 0
+            for figure in ("tx_hz", "rx_hz", "delivered_pct", "p50_ms", "p99_ms", "max_ms"):
+                assert math.isfinite(stream[figure]) and stream[figure] > 0, (name, figure)
+            verdicts.append(stream["passed"])
+    codecs = figures["codec_640x480_ms"]
+    assert set(codecs) == {f"{codec} {way}" for codec in ("handgrasp CDR", "cyclonedds IdlStruct")
+                           for way in ("serialize", "deserialize")}
+    for name, cost in codecs.items():
+        assert all(math.isfinite(cost[f]) and cost[f] > 0 for f in ("p50_ms", "max_ms")), name
+        verdicts.append(cost["passed"])
+    assert figures["passed"] == all(v is not False for v in verdicts)
