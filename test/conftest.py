@@ -1,9 +1,12 @@
-"""Shared fixtures: a ROS domain of each test's own, and the Fast DDS peer built once."""
+"""Shared fixtures: a ROS domain of each DDS test's own, no process outliving its test, and the
+Fast DDS peer built once."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import random
+import signal
 import socket
 import subprocess
 import tempfile
@@ -36,10 +39,42 @@ def ros_domain(monkeypatch: pytest.MonkeyPatch) -> int:
     It holds for this process and the processes the test starts; list it before ``probe``
     so that the probe's node joins it.
     """
-    candidates = random.sample(range(1, 230), 40)
+    # a generator of its own: pytest-randomly reseeds the global one before every test, which
+    # would hand consecutive tests the same domain
+    candidates = random.Random().sample(range(1, 230), 40)
     domain = next((d for d in candidates if not _domain_in_use(d)), candidates[0])
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     return domain
+
+
+def _descendants(pid: int) -> set[int]:
+    """The processes below ``pid`` (Linux' /proc children lists), children first."""
+    found: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        with contextlib.suppress(OSError):
+            for child in map(int, (task / "children").read_text().split()):
+                found |= {child} | _descendants(child)
+    return found
+
+
+@pytest.fixture(autouse=True)
+def _no_process_outlives_its_test():
+    """Kill what a test started and left running (an assertion failed before it stopped its
+    node, or a launcher timed out and left its nodes): such a process would answer a later
+    test's requests on the same domain. Processes of wider-scoped fixtures started earlier."""
+    before = _descendants(os.getpid())
+    yield
+    for pid in _descendants(os.getpid()) - before:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(pid, signal.SIGKILL)
+
+
+@pytest.fixture(autouse=True)
+def _dds_tests_on_their_own_domain(request: pytest.FixtureRequest) -> None:
+    """Every test marked ``dds`` gets a :func:`ros_domain` before its other fixtures (the
+    probe among them): no two tests' nodes ever share a domain, whatever order they run in."""
+    if request.node.get_closest_marker("dds") is not None:
+        request.getfixturevalue("ros_domain")
 
 
 def _peer_build_dir() -> Path:

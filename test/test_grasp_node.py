@@ -53,5 +53,8 @@ def test_a_request_gets_a_trajectory_and_an_impossible_one_a_reason(probe: Topic
         assert proc.poll() is None
     finally:
         proc.send_signal(signal.SIGINT)
-        _out, err = proc.communicate(timeout=20)
+        try:
+            _out, err = proc.communicate(timeout=20)
+        finally:
+            proc.kill()  # one that did not stop must not answer later tests' requests
     assert proc.returncode == 0, err

@@ -18,8 +18,8 @@ from typing import Any, Callable
 
 import numpy as np
 from cyclonedds._clayer import ddspy_take, ddspy_write
-from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication, \
-    BuiltinTopicDcpsSubscription
+from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsParticipant, \
+    BuiltinTopicDcpsPublication, BuiltinTopicDcpsSubscription
 from cyclonedds.core import GuardCondition, InstanceState, Policy, Qos, ReadCondition, \
     SampleState, ViewState, WaitSet
 from cyclonedds.domain import Domain, DomainParticipant
@@ -98,6 +98,9 @@ class Context:
         self._ok = True
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, self._on_sigterm)
+            # Ctrl-C ends the node even when it inherited SIGINT ignored (a shell's background
+            # job), as rclpy's own handler does
+            signal.signal(signal.SIGINT, signal.default_int_handler)
 
     def _on_sigterm(self, _signum: int, _frame: Any) -> None:
         self.external_shutdown = True
@@ -122,6 +125,7 @@ class Context:
             node.destroy_node()
         self._topics.clear()
         self._graph.clear()
+        self._remote_nodes.clear()
         self._discovery_writer = self._discovery_reader = None
         self.waitset = self.guard = self.participant = self._domain = None
 
@@ -154,8 +158,10 @@ class Context:
                 self._remote_nodes[bytes(info.gid.data)] = [
                     (n.node_name, n.node_namespace) for n in info.node_entities_info_seq]
         own = [(n.get_name(), n.get_namespace()) for n in self.nodes]
-        remote = [entry for gid, nodes in self._remote_nodes.items()
-                  if gid != _gid(self.participant) for entry in nodes]
+        # the nodes of participants still alive: one that left takes its nodes with it
+        alive = {p.key.bytes for p in self.endpoints("participant")} - {_gid(self.participant)}
+        remote = [entry for gid, nodes in self._remote_nodes.items() if gid in alive
+                  for entry in nodes]
         return sorted(set(own + remote))
 
     def topic(self, ros_name: str, type_name: str) -> Topic:
@@ -171,10 +177,12 @@ class Context:
         return topic
 
     def endpoints(self, kind: str) -> list[Any]:
-        """Alive DDS publications (``kind='pub'``) or subscriptions (``'sub'``) seen so far."""
+        """Alive DDS publications (``kind='pub'``), subscriptions (``'sub'``) or participants
+        (``'participant'``) seen so far."""
         reader = self._graph.get(kind)
         if reader is None:
-            builtin = BuiltinTopicDcpsPublication if kind == "pub" else BuiltinTopicDcpsSubscription
+            builtin = {"pub": BuiltinTopicDcpsPublication, "sub": BuiltinTopicDcpsSubscription,
+                       "participant": BuiltinTopicDcpsParticipant}[kind]
             reader = BuiltinDataReader(self.participant, builtin)
             self._graph[kind] = reader
             self._graph[kind + "_alive"] = ReadCondition(
