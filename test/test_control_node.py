@@ -105,7 +105,7 @@ def test_a_refused_request_ends_in_a_clear_result_instead_of_a_wait(probe: Topic
     assert proc.returncode == 1, err
 
 
-def test_the_grasp_graph_plans_simulates_and_records_a_grasp(ros_domain: int, tmp_path) -> None:
+def test_the_grasp_graph_plans_simulates_and_records_a_grasp(tmp_path) -> None:
     """``handgrasp launch grasp``: the synthesizer's start-up request (checked by a simulated
     pick-up), the controller's lift of its plan and the recorder, as separate processes over
     DDS; the bag holds plan and result."""

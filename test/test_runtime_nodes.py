@@ -36,50 +36,43 @@ def test_talker_reaches_a_subscriber_with_remapped_topic_and_namespace(probe: To
         assert proc.wait(10) == 0
 
 
-def test_sigterm_stops_a_node_cleanly(ros_domain: int, probe: TopicProbe) -> None:
-    proc = _node("listener")
-    try:  # SIGTERM once the node is up: before its runtime starts, SIGTERM's default kills it
-        probe.spin_until(lambda: ("listener", "/") in probe.node.get_node_names_and_namespaces(),
-                         15, "the listener on ros_discovery_info")
-        proc.send_signal(signal.SIGTERM)
-        assert proc.wait(10) == 0, proc.stderr.read()
-        # its participant gone, discovery no longer lists its node
-        probe.spin_until(lambda: ("listener", "/") not in
-                         probe.node.get_node_names_and_namespaces(), 10, "the listener to leave")
-    finally:
-        proc.kill()
+def _listed(probe: TopicProbe) -> bool:
+    return ("listener", "/") in probe.node.get_node_names_and_namespaces()
 
 
-def test_a_killed_nodes_name_leaves_discovery_with_its_participant(ros_domain: int,
-                                                                    probe: TopicProbe) -> None:
+def _running_listener(probe: TopicProbe, **popen) -> subprocess.Popen:
+    """A listener node, once discovery lists it: its runtime, and so its signal handlers, are
+    up (a process the test leaves running is killed at its end, see conftest)."""
+    proc = _node("listener", **popen)
+    probe.spin_until(lambda: _listed(probe), 15, "the listener on ros_discovery_info")
+    return proc
+
+
+def test_sigterm_stops_a_node_cleanly(probe: TopicProbe) -> None:
+    proc = _running_listener(probe)  # before its runtime starts, SIGTERM's default kills it
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(10) == 0, proc.stderr.read()
+    # its participant gone, discovery no longer lists its node
+    probe.spin_until(lambda: not _listed(probe), 10, "the listener to leave")
+
+
+def test_a_killed_nodes_name_leaves_discovery_with_its_participant(probe: TopicProbe) -> None:
     """A node killed outright announces nothing on its way out: its name goes once its
     participant's lease (DDS' default 10 s) runs out, as ``ros2 node list`` shows it."""
-    proc = _node("listener")
-    try:
-        probe.spin_until(lambda: ("listener", "/") in probe.node.get_node_names_and_namespaces(),
-                         15, "the listener on ros_discovery_info")
-        proc.kill()
-        proc.wait(10)
-        probe.spin_until(lambda: ("listener", "/") not in
-                         probe.node.get_node_names_and_namespaces(), 20, "the listener to leave")
-    finally:
-        proc.kill()
+    proc = _running_listener(probe)
+    proc.kill()
+    proc.wait(10)
+    probe.spin_until(lambda: not _listed(probe), 20, "the listener to leave")
 
 
-def test_ctrl_c_stops_a_node_started_with_sigint_ignored(ros_domain: int,
-                                                         probe: TopicProbe) -> None:
+def test_ctrl_c_stops_a_node_started_with_sigint_ignored(probe: TopicProbe) -> None:
     """A job a shell starts in the background inherits SIGINT ignored; the node still ends on
     it (as rclpy's handler does), so a graph run from a script stops on Ctrl-C and a launcher's
-    SIGINT instead of hanging until SIGKILL. (A domain of its own: no other test's listener
-    may answer for this one on discovery before its handler is in place.)"""
-    proc = _node("listener", preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
-    try:
-        probe.spin_until(lambda: ("listener", "/") in probe.node.get_node_names_and_namespaces(),
-                         15, "the listener on ros_discovery_info")
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(10) == 0, proc.stderr.read()
-    finally:
-        proc.kill()
+    SIGINT instead of hanging until SIGKILL."""
+    proc = _running_listener(probe, preexec_fn=lambda: signal.signal(signal.SIGINT,
+                                                                     signal.SIG_IGN))
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(10) == 0, proc.stderr.read()
 
 
 @pytest.mark.parametrize("args, needle", [
