@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The suite (less the heavy cases) once per variant of the floating-point paths, each in its own
-# random test order: what a second processor would change, checked on this one.
+# The whole suite (the heavy cases too) once per variant of the floating-point paths, each in its
+# own random test order: what a second processor would change, checked on this one.
 #   usage: [PYTEST_ARGS=...] test/variants.sh PYTHON SEED [VARIANT ...]   (default: every variant)
 # order     random order alone
 # numba     numba compiling for a generic x86-64 (no AVX), from a fresh cache
@@ -25,7 +25,7 @@ for variant in "${variants[@]}"; do
   echo "== variant $variant: ${env[*]:-(environment unchanged)}; random order, seed $seed"
   started=$SECONDS
   unshare -n env "${env[@]}" bash -c 'ip link set lo up && exec "$@"' bash \
-    "$python" -m pytest -p randomly --randomly-seed="$seed" -m "not heavy" -q "${extra[@]}" \
+    "$python" -m pytest -p randomly --randomly-seed="$seed" -q "${extra[@]}" \
     || failed+=("$variant")
   echo "== variant $variant took $((SECONDS - started)) s"
 done
