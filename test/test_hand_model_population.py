@@ -74,16 +74,20 @@ def test_fit_recovers_known_scales_and_offsets_exactly(model):
     assert np.abs(recovered - offsets).max() < 1e-12
 
 
-def test_fit_of_a_synthesised_subject(model, population):
-    """The richer ground truth is matched to ~1 mm by S alone and exactly with Q."""
+@pytest.mark.parametrize("who", ["child", "male", "female"])
+def test_fit_of_a_synthesised_subject(model, population, who):
+    """The richer ground truth is matched to a few mm by S alone and exactly with Q: a child
+    under 10 and the first adult of each sex (each of them, not one lucky subject)."""
     dims = reference_dimensions()
     normals = model.vertex_normals(model.template_vertices)
     dense = dense_weights(model.skin_bones, model.skin_weights, model.skeleton.n_bones)
-    child = next(s for s in population if s.age < 10)
-    target = synthesize_subject(child, dims, model.skeleton, model.template_vertices, normals, dense)
+    subject = next(s for s in population
+                   if (s.age < 10 if who == "child" else s.age >= 18 and s.sex == who))
+    target = synthesize_subject(subject, dims, model.skeleton, model.template_vertices, normals,
+                                dense)
     fitter = SubjectFitter(model.skeleton, model.template_vertices, model.skin_bones, model.skin_weights)
     scales = fitter.fit_scales(target)
-    assert scales[0] == pytest.approx(child.dims.hand_length / dims.hand_length, rel=0.1)
+    assert scales[0] == pytest.approx(subject.dims.hand_length / dims.hand_length, rel=0.1)
     rms = np.sqrt(((fitter.rest_vertices(scales) - target) ** 2).sum(1).mean())
     assert rms < 0.003
     offsets = fitter.fit_offsets(scales, target)
