@@ -17,7 +17,7 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as RosbagsWriter
-from test_bag_support import T0, TOPICS, sample_stream
+from bag_samples import T0, TOPICS, sample_stream
 
 from handgrasp.bag import BagReader, qos_profile, repair
 from handgrasp.msg import registry

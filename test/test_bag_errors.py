@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 from mcap.reader import make_reader
-from test_bag_support import TOPICS, sample_stream, write_bag
+from bag_samples import TOPICS, sample_stream, write_bag
 
 from handgrasp.bag import BagError, BagReader, repair
 from handgrasp.bag.cli import register

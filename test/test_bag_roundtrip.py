@@ -6,7 +6,7 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader as RosbagsReader
-from test_bag_support import T0, TOPICS, mcap_messages, sample_stream, write_bag
+from bag_samples import T0, TOPICS, mcap_messages, sample_stream, write_bag
 
 from handgrasp.bag import BagError, BagReader, BagWriter, qos_profile
 from handgrasp.msg import deserialize, registry

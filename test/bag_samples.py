@@ -1,4 +1,4 @@
-"""Shared helpers of the bag tests (no tests here): sample messages and a bag of them."""
+"""Sample messages and a bag of them, shared by the bag tests (a helper module: no tests)."""
 
 from __future__ import annotations
 
