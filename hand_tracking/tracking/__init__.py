@@ -2,8 +2,8 @@
 
 ``segmentation`` cuts the hand out of a depth frame, ``init`` makes initial poses from its cloud,
 ``icp`` refines a pose by articulated ICP (``kernels``: its numba kernels, ``reference``: their
-slow versions), ``tracker`` runs the candidate pool frame by frame, ``evaluation`` measures it on
-synthetic takes and ``bench`` times it (Table II.1).
+slow versions), ``tracker`` runs the candidate pool frame by frame and ``bench`` times it
+(Table II.1); :mod:`hand_tracking.evaluation` measures it on synthetic takes.
 """
 
 from .icp import STAGES, ArticulatedICP, ICPConfig, ICPResult
