@@ -113,7 +113,7 @@ def test_one_swarm_over_several_grips_returns_a_passing_grasp_of_one_of_them() -
     assert len(attempt.contacts) == len(synth.models[attempt.grip].contact_vertices)
 
 
-def _candidate(obj, depth_mm: float, reason: str = "", contacts=None, normals=None, miss=0.0):
+def _candidate(obj, depth_mm: float, contacts=None, normals=None, reason: str = "", miss=0.0):
     """A closing attempt built by hand: its closing depth, acceptance and contacts chosen.
 
     By default five pads round the object, the thumb's opposed: a grasp that holds well."""
@@ -170,10 +170,8 @@ def test_auto_keeps_a_poorly_holding_candidate_for_last() -> None:
     synth = default_synthesizer()
     obj = parse_object_spec("cube:0.07", friction=0.5)
     bound = PINCH_LEVER_M * obj.friction
-    twisting = _candidate(obj, 0.0, contacts=_pinch(obj, 1.5 * bound)[0],
-                          normals=_pinch(obj, 1.5 * bound)[1])
-    centred = _candidate(obj, 6.0, contacts=_pinch(obj, 0.5 * bound)[0],
-                         normals=_pinch(obj, 0.5 * bound)[1])
+    twisting = _candidate(obj, 0.0, *_pinch(obj, 1.5 * bound))
+    centred = _candidate(obj, 6.0, *_pinch(obj, 0.5 * bound))
     assert pinch_lever(obj, twisting.contacts) > bound >= pinch_lever(obj, centred.contacts)
     on_top = np.array([[-1.0, 0, 0]] + [[0.3, 0, 1.0]] * 4)  # fingers on the top face
     unopposed = _candidate(obj, 0.0, contacts=_candidate(obj, 0.0).contacts, normals=on_top)
@@ -293,8 +291,15 @@ def _best_particle_pose(synth, obj, grip: str, seed: int) -> np.ndarray:
 
 def _depth(obj, hand, q: np.ndarray) -> float:
     """How deep the hand at ``q`` goes into the object or below the table (m, 0 when clear)."""
+    return _placed(obj, hand, q)[2]
+
+
+def _placed(obj, hand, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """The hand's vertices at ``q``, their exact signed distances to the object, and how deep
+    the hand goes into the object or below the table (m, 0 when clear)."""
     vertices = hand.vertices(q)
-    return max(0.0, -exact_signed_distance(obj.mesh, vertices).min(), -vertices[:, 2].min())
+    signed = exact_signed_distance(obj.mesh, vertices)
+    return vertices, signed, max(0.0, -signed.min(), -vertices[:, 2].min())
 
 
 def _pushed_in(obj, hand, q: np.ndarray, groups, depth: float) -> np.ndarray:
@@ -316,9 +321,8 @@ def _pushed_in(obj, hand, q: np.ndarray, groups, depth: float) -> np.ndarray:
 def _grasped(obj, hand, q: np.ndarray, groups) -> bool:
     """Synthesis' acceptance of a pose's geometry: nothing more than MAX_PENETRATION_MM into
     the object or the table, every contact link within MAX_CONTACT_MM of the object."""
-    vertices = hand.vertices(q)
-    signed = exact_signed_distance(obj.mesh, vertices)
-    return (1000 * _depth(obj, hand, q) <= MAX_PENETRATION_MM
+    _, signed, depth = _placed(obj, hand, q)
+    return (1000 * depth <= MAX_PENETRATION_MM
             and all(1000 * np.abs(signed[g]).min() <= MAX_CONTACT_MM for g in groups))
 
 
@@ -353,8 +357,8 @@ def test_ik_pulls_each_contact_link_onto_the_object_not_the_table() -> None:
     groups = synth.contact_groups("power")
     palm = groups[GRIPS["power"].contact_bones.index("palm")]
     starts = [_best_particle_pose(synth, obj, "power", s) for s in range(24)]
-    off_over_table = [exact_signed_distance(obj.mesh, synth.hand.vertices(q)[palm]).min()
-                      - synth.hand.vertices(q)[palm, 2].min() for q in starts]
+    palms = [synth.hand.vertices(q)[palm] for q in starts]
+    off_over_table = [exact_signed_distance(obj.mesh, v).min() - v[:, 2].min() for v in palms]
     assert max(off_over_table) > 0.0  # the situation the rule is about occurs among them
     grasped = [_grasped(obj, synth.hand, refine_grasp(
         synth.hand, q, groups, field, exact=lambda p: exact_signed_distance(obj.mesh, p)), groups)
